@@ -66,11 +66,10 @@ from std_srvs.srv import Trigger
 from motion_graph.errors import MotionGraphError
 from motion_graph.ros import qos
 from motion_graph.ros.conversions import (
-    MessageError,
     bus_diagnostics_msgs,
     joint_state_msg,
-    joint_state_to_arrays,
 )
+from motion_graph.ros.joint_command_intake import JointCommandCounters, JointCommandIntake
 from motion_graph.ros.lifecycle_base import ReleasingLifecycleNode
 from motion_graph.ros.params import ParamSpec, declare, get_bool, get_float, get_str
 
@@ -98,7 +97,7 @@ def default_config() -> Path:
     return resource("config", "servos", "servo_humanoid.yaml")
 
 
-class DynamixelNode(ReleasingLifecycleNode):
+class DynamixelNode(JointCommandCounters, ReleasingLifecycleNode):
     """The Dynamixel lifecycle node (see the module docstring).
 
     Args:
@@ -134,8 +133,7 @@ class DynamixelNode(ReleasingLifecycleNode):
         self._command_timeout_s = 0.5
         self._following = False
         self._reported_errors: dict[str, tuple[str, ...]] = {}
-        self.commands_received = 0
-        self.commands_rejected = 0
+        self._intake = JointCommandIntake()
         if get_bool(self, "autostart"):
             self._schedule_autostart()
 
@@ -267,25 +265,11 @@ class DynamixelNode(ReleasingLifecycleNode):
     def _on_command(self, msg: JointState) -> None:
         if not self._active:
             return  # a command from before activation must not move the robot
-        q = self._q_cmd.copy()
-        dq = self._dq_cmd.copy()
-        try:
-            n = joint_state_to_arrays(msg, self._index, q, dq)
-        except MessageError as exc:
-            self.commands_rejected += 1
-            self.get_logger().warning(f"/joint_commands rejected: {exc}",
-                                      throttle_duration_sec=2.0)
+        command = self._intake.take(msg, self._names, self._index, self._q_cmd, self._dq_cmd,
+                                    self.get_logger())
+        if command is None:
             return
-        if n == 0:
-            self.commands_rejected += 1
-            self.get_logger().warning(
-                f"/joint_commands names none of the joints {list(self._names)} "
-                f"(got {list(msg.name)})", throttle_duration_sec=5.0,
-            )
-            return
-        self.commands_received += 1
-        self._q_cmd = q
-        self._dq_cmd = dq
+        self._q_cmd, self._dq_cmd = command
         self._new_command = True
         self._last_command_mono = time.monotonic()
         if not self._following:

@@ -70,15 +70,14 @@ from motion_graph.resources import character_part_map
 from motion_graph.robot.loading import read_part_map_header
 from motion_graph.ros import qos
 from motion_graph.ros.conversions import (
-    MessageError,
     clock_msg,
     joint_state_msg,
-    joint_state_to_arrays,
     pose_to_transform_msg,
     s_to_time,
     transform_msgs,
 )
 from motion_graph.ros.entry import run_node
+from motion_graph.ros.joint_command_intake import JointCommandCounters, JointCommandIntake
 from motion_graph.ros.lifecycle_base import ReleasingLifecycleNode
 from motion_graph.ros.params import (
     ParamSpec,
@@ -168,7 +167,7 @@ def read_urdf_tree(xml: str, source: str = "<urdf>") -> tuple[str, tuple[UrdfJoi
     return roots[0], tuple(joints)
 
 
-class SimNode(ReleasingLifecycleNode):
+class SimNode(JointCommandCounters, ReleasingLifecycleNode):
     """The simulated-body lifecycle node (see the module docstring).
 
     Args:
@@ -209,8 +208,7 @@ class SimNode(ReleasingLifecycleNode):
         self._mono0 = 0.0
         self._steps = 0
         self._command_timeout_s = float(get_float(self, "command_timeout_s"))
-        self.commands_received = 0
-        self.commands_rejected = 0
+        self._intake = JointCommandIntake()
         self.overruns = 0
         if get_bool(self, "autostart"):
             self._schedule_autostart()
@@ -364,25 +362,11 @@ class SimNode(ReleasingLifecycleNode):
     def _on_command(self, msg: JointState) -> None:
         if not self._index:
             return
-        dq = np.zeros_like(self._dq_cmd)
-        q = self._q_cmd.copy()
-        try:
-            n = joint_state_to_arrays(msg, self._index, q, dq)
-        except MessageError as exc:
-            self.commands_rejected += 1
-            self.get_logger().warning(f"/joint_commands rejected: {exc}",
-                                      throttle_duration_sec=2.0)
+        command = self._intake.take(msg, self._names, self._index, self._q_cmd,
+                                    np.zeros_like(self._dq_cmd), self.get_logger())
+        if command is None:
             return
-        if n == 0:
-            self.commands_rejected += 1
-            self.get_logger().warning(
-                f"/joint_commands names none of the joints {list(self._names)} "
-                f"(got {list(msg.name)})", throttle_duration_sec=5.0,
-            )
-            return
-        self.commands_received += 1
-        self._q_cmd = q
-        self._dq_cmd = dq
+        self._q_cmd, self._dq_cmd = command
         self._last_command_mono = time.monotonic()
         if self._holding:
             self._holding = False
