@@ -116,3 +116,26 @@ class Layout:
         self.sq: list[float] = [0.0] * len(self.slots)
         self.llt0 = eigenpy.LLT(max(m, 1))
         self.llt = eigenpy.LLT(max(m, 1))
+        # For the compiled step (motion_graph.ik.kernel).
+        #: Per task: (code, slot, row of its part in the part-pose buffer, first row).
+        self.kernel_tasks = np.array(
+            [
+                (c, slot, part_index[slot], start)
+                for (c, slot, _), start in zip(self.tasks, self.starts.tolist(), strict=True)
+            ],
+            dtype=np.int64,
+        ).reshape(-1, 4)
+        #: Per task, ``log3(R_des Rᵀ)`` [rad] of full pose tasks (filled before each step).
+        self.rot_err = np.zeros((len(self.slots), 3))
+        #: Per task, the extra damping ``λ²`` [m²] of the last compiled step.
+        self.extra = np.zeros(len(self.slots))
+        #: ``(task index, slot, part row)`` of the full pose tasks.
+        self.pose_tasks = tuple(
+            (ti, slot, part_index[slot])
+            for ti, (c, slot, _) in enumerate(self.tasks)
+            if c == POSE
+        )
+        #: ``(frame id, part row)`` of each task frame, once per frame.
+        self.frame_rows = tuple(
+            dict.fromkeys((frame_ids[s], part_index[s]) for s in self.slots)
+        )

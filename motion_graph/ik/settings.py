@@ -37,6 +37,9 @@ class IkSettings:
         max_limit_passes: Most re-solves per step after freezing joints at limits.
         min_aim_distance_m: Aim targets closer than this to the frame [m] are ignored for
             the step (the direction is undefined there).
+        compiled: Run each step as one compiled call (:mod:`motion_graph.ik.kernel`) when
+            numba is available; False runs the numpy implementation. Both give the same
+            results to round-off; the compiled step is several times faster.
     """
 
     position_gain: float = 20.0
@@ -52,10 +55,13 @@ class IkSettings:
     limit_margin_rad: float = 1e-6
     max_limit_passes: int = 4
     min_aim_distance_m: float = 0.02
+    compiled: bool = True
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if isinstance(value, bool):
+                continue
             if not math.isfinite(value):
                 raise ConfigError("IkSettings", 0, f"{f.name} must be finite, got {value}")
             non_negative = f.name in (

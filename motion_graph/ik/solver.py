@@ -69,7 +69,9 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
+from motion_graph import jit
 from motion_graph.errors import ConfigError
+from motion_graph.ik import kernel
 from motion_graph.ik.layout import AIM, POS, Layout
 from motion_graph.ik.rows import aim_rows, aim_triad, orientation_rows, position_rows
 from motion_graph.ik.settings import IkResult, IkSettings
@@ -225,6 +227,48 @@ class IkSolver:
         self._frozen: tuple[int, ...] = ()
         #: ``y`` of the last :meth:`_solve`: ``dq = z + W⁻¹Jᵀ y``.
         self._y = np.zeros(0)
+        self._init_kernel()
+
+    def _init_kernel(self) -> None:
+        """Set up the compiled step's inputs (:mod:`.kernel`) when it is used."""
+        self._use_kernel = self.settings.compiled and jit.ENABLED
+        # The per-joint vectors live in one (8, n) array the kernel reads; the solver's own
+        # names for them are views of its rows, so they stay the same values.
+        vec = np.stack(
+            [
+                self._rest,
+                self._winv,
+                self._neg_w,
+                self._lower,
+                self._upper,
+                self._lower_in,
+                self._upper_in,
+                self._inv_lim,
+            ]
+        )
+        self._vec = vec
+        self._rest, self._winv, self._neg_w = vec[kernel.V_REST], vec[kernel.V_WINV], vec[
+            kernel.V_NEG_W
+        ]
+        self._lower, self._upper = vec[kernel.V_LOWER], vec[kernel.V_UPPER]
+        self._lower_in, self._upper_in = vec[kernel.V_LOWER_IN], vec[kernel.V_UPPER_IN]
+        self._inv_lim = vec[kernel.V_INV_LIM]
+        s = self.settings
+        par = np.zeros(kernel.N_PAR)
+        par[kernel.P_KP], par[kernel.P_KO] = s.position_gain, s.orientation_gain
+        par[kernel.P_SCALE], par[kernel.P_MIN_AIM] = s.orientation_scale_m, s.min_aim_distance_m
+        par[kernel.P_KNS], par[kernel.P_LAM0_2] = s.nullspace_gain, self._lam0_2
+        par[kernel.P_EPS2], par[kernel.P_LMAX2] = self._eps2, self._lmax2
+        par[kernel.P_LM], par[kernel.P_SQ_OK] = self._lm, self._sq_ok
+        par[kernel.P_PIVOT_OK], par[kernel.P_FLOOR2] = self._pivot_ok, self._sigma_floor2
+        par[kernel.P_PASSES] = s.max_limit_passes
+        self._par = par
+        self._triads = np.array(self._aim_t, dtype=np.float64).reshape(-1, 3, 3)
+        self._frozen_mask = np.zeros(self._n, dtype=np.bool_)
+        #: Layout whose task frames are placed in ``_kin_h`` at the cached posture.
+        self._placed: Layout | None = None
+        if self._use_kernel:
+            kernel.warm_up()
 
     @property
     def last_damping(self) -> dict[str, float]:
@@ -284,6 +328,7 @@ class IkSolver:
             self._kin_valid = True
             self._place_all = False
             self._h_lay = None
+            self._placed = None
 
     def _placements(self) -> None:
         """Fill ``_kin_h`` with every part's pose from the work data."""
@@ -353,6 +398,8 @@ class IkSolver:
             lay.res[:] = res
         # As a bound, all position tasks count together (their errors summed).
         k = lay.k_pos
+        if not sq:  # no active task (task_jacobian, errors)
+            return 0.0
         sq_max = max([sum(sq[:k]), *sq[k:]]) if k else max(sq)
         if sq_max > self._sq_ok:
             lay.sq = sq
@@ -462,9 +509,7 @@ class IkSolver:
                 given finite targets, which :class:`IkTargets` guarantees).
         """
         if dt_s != self._inv_lim_dt:
-            np.maximum(self._inv_vmax, dt_s / self.settings.max_joint_step_rad, out=self._inv_lim)
-            self._inv_lim_dt = dt_s
-            self._dt0[()] = dt_s
+            self._set_step_length(dt_s)
         # Signed speed ratios |dq_i| / dq_max,i; the largest magnitude scales the step.
         speeds = np.multiply(dq, self._inv_lim, self._work).tolist()
         if not math.isfinite(sum(speeds)):
@@ -504,6 +549,8 @@ class IkSolver:
             raise IkTargetError(f"q must have shape ({self._n},), got {qa.shape}")
         t = self.targets if targets is None else targets
         lay = self._prepare(t)
+        if self._use_kernel:
+            return self._step_compiled(qa, t, lay, dt_s)
         z = np.subtract(self._rest, qa, self._z)
         np.multiply(z, self._kns, z)
         sq_max = 0.0
@@ -562,6 +609,56 @@ class IkSolver:
         dq_out = np.subtract(q_next, qa, out=dq)
         dq_out *= 1.0 / dt_s
         return q_next, dq_out
+
+    def _step_compiled(
+        self, qa: FloatArray, t: IkTargets, lay: Layout, dt_s: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """:meth:`step` as one call of :func:`.kernel.ik_step` (same results)."""
+        if not qa.flags.c_contiguous:  # one compiled variant: contiguous postures only
+            qa = np.ascontiguousarray(qa)
+        self._kinematics(qa)
+        kin_h = self._kin_h
+        if not self._place_all and self._placed is not lay:
+            model, data, upd = self._model, self._data, pin.updateFramePlacement
+            for fid, row in lay.frame_rows:
+                kin_h[row] = upd(model, data, fid).homogeneous
+            self._placed = lay
+        for ti, slot, row in lay.pose_tasks:
+            lay.rot_err[ti] = pin.log3(t.R[slot].dot(kin_h[row, :3, :3].T))
+        if dt_s != self._inv_lim_dt:
+            self._set_step_length(dt_s)
+        out = np.empty((2, self._n))
+        status = kernel.ik_step(
+            qa,
+            kin_h,
+            self._data.J if self._dJ is None else self._dJ,
+            t.p,
+            t.v,
+            lay.rot_err,
+            t.w,
+            lay.kernel_tasks,
+            lay.mask,
+            self._triads,
+            self._vec,
+            self._par,
+            self._frozen_mask,
+            out,
+            lay.extra,
+            dt_s,
+        )
+        if status & kernel.BAD_Q:
+            raise IkTargetError("q contains non-finite values")
+        if status & kernel.FROZEN_CHANGED:
+            self._set_frozen(tuple(np.flatnonzero(self._frozen_mask).tolist()))
+        self.last_frozen = self._frozen_names
+        self._last_extra = lay.extra.tolist()
+        return out[0], out[1]
+
+    def _set_step_length(self, dt_s: float) -> None:
+        """Speed-limit factors for steps of ``dt_s`` [s] (kept until the length changes)."""
+        np.maximum(self._inv_vmax, dt_s / self.settings.max_joint_step_rad, out=self._inv_lim)
+        self._inv_lim_dt = dt_s
+        self._dt0[()] = dt_s
 
     def _set_frozen(self, frozen: tuple[int, ...]) -> None:
         if frozen != self._frozen:
