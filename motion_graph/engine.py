@@ -210,12 +210,14 @@ class MotionEngine:
             if valid and target.version != ap.seen:  # copy only a changed target
                 st.target_p[...] = target.pt
                 ap.seen = target.version
+            p: FloatArray | list[float]
+            v: FloatArray | list[float]
             if ap.orientation:
                 R_t = target.R if target.has_rotation else None
                 p, v, R, w = ap.motion.update(t_s, st.target_p, R_t, valid=valid)
                 self.ik.set_target(ap.slot, p, v, R, w)
-            else:
-                p, v, _, _ = ap.motion.update(t_s, st.target_p, None, valid=valid)
+            else:  # st.target_p holds target.pt when valid
+                p, v = ap.motion.update_position(t_s, target.pt if valid else None)
                 if fast:  # active position target: the trajectory output is finite
                     targets.p[ap.slot] = p
                     targets.v[ap.slot] = v

@@ -320,3 +320,27 @@ def test_bad_orientation_targets() -> None:
         pm.update(0.1, [0.0, 0.0, 0.0], R_target=np.eye(2))
     with pytest.raises(TrajectoryError, match="rotation"):
         pm.update(0.1, [0.0, 0.0, 0.0], R_target=2.0 * exp3([0.0, 0.0, 2.0]))
+
+
+def test_update_position_is_update_in_plain_floats() -> None:
+    """The tick's float path gives bit-identical positions and velocities to update()."""
+    rng = np.random.default_rng(42)
+    a, b = PartMotion("a", p=[0.1, 0.0, 0.2]), PartMotion("b", p=[0.1, 0.0, 0.2])
+    for pm in (a, b):
+        pm.command(0.0, [0.4, -0.2, 0.3], 0.6, follow_s=0.15)
+    target = np.array([0.4, -0.2, 0.3])
+    for i in range(400):
+        t = tick_time(i)
+        phase = (i // 40) % 4  # moving, still, invalid, jumping
+        if phase == 0:
+            target = target + rng.normal(0.0, 0.004, 3)
+        elif phase == 3 and i % 10 == 0:
+            target = target + rng.normal(0.0, 0.1, 3)
+        valid = phase != 2
+        p_ref, v_ref, _, _ = a.update(t, target, valid=valid)
+        p, v = b.update_position(t, target.tolist() if valid else None)
+        np.testing.assert_array_equal(p, p_ref)
+        np.testing.assert_array_equal(v, v_ref)
+    assert a.replans == b.replans > 40
+    with pytest.raises(TrajectoryError, match="finite"):
+        b.update_position(5.0, [math.nan, 0.0, 0.0])

@@ -57,6 +57,7 @@ Notes:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -307,23 +308,55 @@ class PartMotion:
                 target = np.asarray(p_target, dtype=np.float64)
                 if target.shape != (3,):
                     raise TrajectoryError(f"p_target must have shape (3,), got {target.shape}")
-                tx, ty, tz = target_l = target.tolist()
-                fx, fy, fz = self._traj._rows[3]  # the plan's end point
-                dx, dy, dz = tx - fx, ty - fy, tz - fz
-                dd = dx * dx + dy * dy + dz * dz
-                if dd > self._tol2:
-                    if not math.isfinite(dd):
-                        raise TrajectoryError(f"p_target must be finite, got {target_l}")
-                    self._follow(t_s, target_l)
-                elif dd != dd:  # NaN compares false everywhere
-                    raise TrajectoryError(f"p_target must be finite, got {target_l}")
-                elif self._moving and t_s - self._sample_t > self._stop_after_s:
-                    self._stop(t_s)
+                self._take(t_s, target.tolist())
                 if self._track_orientation and R_target is not None:
                     self._follow_orientation(t_s, R_target)
             elif self._moving:
                 self._stop(t_s)
         return self.evaluate(t_s)
+
+    def update_position(
+        self, t_s: float, p_target: Sequence[float] | None
+    ) -> tuple[Floats, Floats]:
+        """:meth:`update` for the control tick: position only, plain floats in and out.
+
+        The same rules and the same position and velocity as :meth:`update` without an
+        orientation target; the orientation plan is neither re-planned nor evaluated.
+
+        Args:
+            t_s: Time [s], not earlier than the last command.
+            p_target: The target's current position [m] as 3 floats, or None when the
+                target is not valid.
+
+        Returns:
+            Desired position [m] and velocity [m/s] at ``t_s`` as float lists. They may be
+            the plan's own lists: do not modify them.
+
+        Raises:
+            TrajectoryError: The target is not finite.
+        """
+        if self._commanded:
+            if p_target is not None:
+                self._take(t_s, list(p_target))
+            elif self._moving:
+                self._stop(t_s)
+        p, v, _ = self._traj._state(t_s)
+        return p, v
+
+    def _take(self, t_s: float, target: Floats) -> None:
+        """Apply the moved and stop rules to a valid target sample (3 floats)."""
+        tx, ty, tz = target
+        fx, fy, fz = self._traj._rows[3]  # the plan's end point
+        dx, dy, dz = tx - fx, ty - fy, tz - fz
+        dd = dx * dx + dy * dy + dz * dz
+        if dd > self._tol2:
+            if not math.isfinite(dd):
+                raise TrajectoryError(f"p_target must be finite, got {target}")
+            self._follow(t_s, target)
+        elif dd != dd:  # NaN compares false everywhere
+            raise TrajectoryError(f"p_target must be finite, got {target}")
+        elif self._moving and t_s - self._sample_t > self._stop_after_s:
+            self._stop(t_s)
 
     def evaluate(self, t_s: float) -> DesiredState:
         """The desired state at ``t_s`` from the current plans, without taking a target.
