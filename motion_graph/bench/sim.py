@@ -6,6 +6,7 @@ import time
 
 from motion_graph.bodies.mujoco_body import MujocoBody
 from motion_graph.demo.runner import load_character, run_behavior
+from motion_graph.ik import kernel
 from motion_graph.resources import behavior_file
 from motion_graph.sim.person import demo_person
 
@@ -18,7 +19,8 @@ def measure_realtime_factor(
     One loop tick is what the demo does: the engine (graph, state machine, trajectories,
     IK) at ``rate_hz``, then ``MujocoBody.send``/``advance``/``read`` with the physics at the
     config's step (1 ms: 5 steps per 200 Hz tick), plus the run log. The scripted demo
-    person walks up, so the behaviour really moves. Model building is not timed.
+    person walks up, so the behaviour really moves. Model building and loading the
+    compiled IK step are not timed.
 
     Args:
         duration_s: Simulated time to run [s].
@@ -30,6 +32,7 @@ def measure_realtime_factor(
     """
     robot, part_map = load_character()
     body = MujocoBody.from_files(joint_names=robot.joint_names)
+    kernel.warm_up()  # the once-per-process load of the compiled IK step is not the loop
     try:
         t0 = time.perf_counter()
         run_behavior(
