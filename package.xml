@@ -23,10 +23,17 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- The compiled IK step. In ros/rosdistro rosdep/python.yaml (commit 000730dc) this key
+       maps on debian and ubuntu bionic/focal only; elsewhere pip install numba. Without
+       numba the IK runs its numpy step (the same results, slower). -->
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-jsonschema</exec_depend>
+  <!-- The behaviour editor's server. rosdep has no key for starlette (same file and
+       commit): pip install starlette. -->
+  <exec_depend>python3-uvicorn</exec_depend>
+  <exec_depend>python3-websockets</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
