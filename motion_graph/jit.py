@@ -4,7 +4,8 @@ The hot loops of the control tick (the IK step, :mod:`motion_graph.ik.kernel`) a
 once, as plain Python on numpy arrays, and compiled by numba to machine code on first use.
 Compiled code is cached on disk next to the module (``__pycache__``; numba falls back to
 the user's cache directory where that is not writable), so a new process loads it in well
-under a second instead of compiling again.
+under a second instead of compiling again. ``NUMBA_CACHE_DIR`` moves the cache; where no
+cache folder is writable, every process compiles again (about 20 s on a 2 vCPU VM).
 
 Without numba (not installed, or ``MOTION_GRAPH_JIT=0`` in the environment) :data:`ENABLED`
 is False and the callers use their numpy implementations instead: the same results, slower.
