@@ -13,19 +13,8 @@ from motion_graph.robot import PartMap, RobotModel
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / "urdf" / "character.urdf"
-PART_MAP = ROOT / "config" / "part_maps" / "character.yaml"
 FRAMES = {"right_hand": "r_hand", "left_hand": "l_hand", "head": "head"}
 TOL_M = 1e-3  # the IK accuracy spec [m]
-
-
-@pytest.fixture(scope="module")
-def robot() -> RobotModel:
-    return RobotModel.from_urdf(URDF, base_position=(0.0, 0.0, 0.95))
-
-
-@pytest.fixture(scope="module")
-def part_map(robot: RobotModel) -> PartMap:
-    return PartMap.load(PART_MAP, robot)
 
 
 @pytest.fixture()

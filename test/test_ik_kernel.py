@@ -23,23 +23,11 @@ from motion_graph.ik import IkSettings, IkSolver, IkTargetError, IkTargets, kern
 from motion_graph.robot import PartMap, RobotModel
 
 ROOT = Path(__file__).resolve().parents[1]
-URDF = ROOT / "urdf" / "character.urdf"
-PART_MAP = ROOT / "config" / "part_maps" / "character.yaml"
 EPS = float(np.finfo(float).eps)
 TOL_FACTOR = 16.0
 
 if not jit.ENABLED and not os.environ.get("MOTION_GRAPH_REQUIRE_ALL"):
     pytest.skip("numba is not installed or MOTION_GRAPH_JIT=0", allow_module_level=True)
-
-
-@pytest.fixture(scope="module")
-def robot() -> RobotModel:
-    return RobotModel.from_urdf(URDF, base_position=(0.0, 0.0, 0.95))
-
-
-@pytest.fixture(scope="module")
-def part_map(robot: RobotModel) -> PartMap:
-    return PartMap.load(PART_MAP, robot)
 
 
 def test_numba_compiles_the_step() -> None:

@@ -11,7 +11,6 @@ from motion_graph.errors import BodyPartNotFoundError, ConfigError
 from motion_graph.robot import PartMap, RobotModel, TaskKind
 
 ROOT = Path(__file__).resolve().parents[1]
-URDF = ROOT / "urdf" / "character.urdf"
 PART_MAP = ROOT / "config" / "part_maps" / "character.yaml"
 
 GOOD = """\
@@ -26,11 +25,6 @@ rest_posture:
 joint_weights:
   waist_yaw: 4
 """
-
-
-@pytest.fixture(scope="module")
-def robot() -> RobotModel:
-    return RobotModel.from_urdf(URDF, base_position=(0.0, 0.0, 0.95))
 
 
 def load(text: str, robot: RobotModel) -> PartMap:

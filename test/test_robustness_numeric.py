@@ -34,7 +34,6 @@ from motion_graph.tf import FrameBuffer
 from motion_graph.tf.errors import TransformError
 
 ROOT = Path(__file__).resolve().parents[1]
-URDF = ROOT / "urdf" / "character.urdf"
 PART_MAP = ROOT / "config" / "part_maps" / "character.yaml"
 BEHAVIORS = sorted((ROOT / "config" / "behaviors").glob("*.yaml"))
 
@@ -53,16 +52,6 @@ HUGE = st.sampled_from([1e6, -1e6, 1e12, 1e100, -1e300, 1.7e308, -1.7e308, 5e-32
 ANY_FINITE = st.one_of(st.floats(-10.0, 10.0), HUGE,
                        st.floats(allow_nan=False, allow_infinity=False))
 ANY_FLOAT = st.one_of(ANY_FINITE, BAD_FLOATS)
-
-
-@pytest.fixture(scope="module")
-def robot() -> RobotModel:
-    return RobotModel.from_urdf(URDF, base_position=(0.0, 0.0, 0.95))
-
-
-@pytest.fixture(scope="module")
-def part_map(robot: RobotModel) -> PartMap:
-    return PartMap.load(PART_MAP, robot)
 
 
 @pytest.fixture(scope="module")

@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from motion_graph.ik.layout import AIM, POSE
+from motion_graph.ik.rows import aim_rate
 from motion_graph.jit import njit
 
 FloatArray = NDArray[np.float64]
@@ -109,15 +110,7 @@ def _aim_rows(
         coef[row, 3] = cw[k, 0] + p[1] * cv[k, 2] - p[2] * cv[k, 1]
         coef[row, 4] = cw[k, 1] + p[2] * cv[k, 0] - p[0] * cv[k, 2]
         coef[row, 5] = cw[k, 2] + p[0] * cv[k, 1] - p[1] * cv[k, 0]
-    sin_phi = math.sqrt(r1 * r1 + r2 * r2)
-    phi = math.atan2(sin_phi, c)
-    if sin_phi > 1e-9:
-        f = -gain * phi * c / sin_phi
-        d1, d2 = f * sr1, f * sr2
-    elif c < 0.0:  # exactly behind: turn in any direction
-        d1, d2 = gain * math.pi * scale, 0.0
-    else:
-        d1 = d2 = 0.0
+    d1, d2, phi = aim_rate(r1, r2, c, gain, scale)
     dx[r] = d1 + (cv[0, 0] * v[0] + cv[0, 1] * v[1] + cv[0, 2] * v[2])
     dx[r + 1] = d2 + (cv[1, 0] * v[0] + cv[1, 1] * v[1] + cv[1, 2] * v[2])
     ps = phi * scale
@@ -287,7 +280,8 @@ def _task_damping(
 @njit
 def _solve(
     jm: FloatArray,
-    winv: FloatArray,
+    vec: FloatArray,
+    fz: BoolArray,
     zw: FloatArray,
     z: FloatArray,
     dx: FloatArray,
@@ -301,10 +295,18 @@ def _solve(
 ) -> None:
     """``dq = z + W⁻¹Jᵀ[(JW⁻¹Jᵀ + Λ)⁻¹ dx - (JW⁻¹Jᵀ + λ0²I)⁻¹ J z]`` (see ``IkSolver._solve``).
 
-    ``winv`` is the inverse joint weight with the frozen joints' entries zero; ``zw`` is
-    ``-z∘W`` of the unfrozen pull. Leaves ``y`` (for the release check) and ``extra``.
+    The joints in ``fz`` are frozen (their inverse weights taken as zero); ``zw`` is
+    ``-z∘W`` of the unfrozen pull. With no task rows, ``dq = z`` (the rest pull alone).
+    Leaves ``y`` (for the release check) and ``extra``.
     """
     m, n = jm.shape
+    if m == 0:
+        dq[:] = z
+        return
+    winv = vec[V_WINV].copy()
+    for j in range(n):
+        if fz[j]:
+            winv[j] = 0.0
     jw = np.empty((m, n))
     for i in range(m):
         for j in range(n):
@@ -403,34 +405,6 @@ def _finish(q: FloatArray, dq: FloatArray, vec: FloatArray, dt: float, q_next: F
 
 
 @njit
-def _step_once(
-    jm: FloatArray,
-    vec: FloatArray,
-    fz: BoolArray,
-    zw: FloatArray,
-    z: FloatArray,
-    dx: FloatArray,
-    sq: FloatArray,
-    sq_max: float,
-    tasks: IntArray,
-    par: FloatArray,
-    y: FloatArray,
-    dq: FloatArray,
-    extra: FloatArray,
-) -> None:
-    """One solve with the joints in ``fz`` frozen (the rest pull alone when no task)."""
-    n = z.shape[0]
-    if jm.shape[0] == 0:
-        dq[:] = z
-        return
-    winv = vec[V_WINV].copy()
-    for j in range(n):
-        if fz[j]:
-            winv[j] = 0.0
-    _solve(jm, winv, zw, z, dx, sq, sq_max, tasks, par, y, dq, extra)
-
-
-@njit
 def ik_step(
     q: FloatArray,
     kin_h: FloatArray,
@@ -491,7 +465,7 @@ def ik_step(
         for j in range(n):
             if fz[j]:
                 z[j] = 0.0
-        _step_once(jm, vec, fz, zw, z, dx, sq, sq_max, tasks, par, y, dq, extra)
+        _solve(jm, vec, fz, zw, z, dx, sq, sq_max, tasks, par, y, dq, extra)
         clipped = _finish(q, dq, vec, dt, q_next)
         if clipped < 0:
             return BAD_Q
@@ -519,7 +493,7 @@ def ik_step(
         elif clipped == 0:
             done = True
     if not done and not warm:
-        _step_once(jm, vec, fz, zw, z, dx, sq, sq_max, tasks, par, y, dq, extra)
+        _solve(jm, vec, fz, zw, z, dx, sq, sq_max, tasks, par, y, dq, extra)
         clipped = _finish(q, dq, vec, dt, q_next)
         if clipped < 0:
             return BAD_Q
@@ -548,7 +522,7 @@ def ik_step(
                     exhausted = False
                     break
                 grew = True
-                _step_once(jm, vec, fz, zw, z, dx, sq, sq_max, tasks, par, y, dq, extra)
+                _solve(jm, vec, fz, zw, z, dx, sq, sq_max, tasks, par, y, dq, extra)
             if exhausted:
                 for j in range(n):
                     if outside[j] * dq[j] > 0.0:

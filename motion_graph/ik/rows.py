@@ -22,6 +22,8 @@ import math
 
 import numpy as np
 
+from motion_graph.jit import njit
+
 Vec3 = tuple[float, float, float]
 Triad = tuple[Vec3, Vec3, Vec3]
 
@@ -42,6 +44,31 @@ def aim_triad(axis: Vec3 | None) -> Triad:
         (float(p2[0]), float(p2[1]), float(p2[2])),
         (float(a[0]), float(a[1]), float(a[2])),
     )
+
+
+@njit
+def aim_rate(
+    r1: float, r2: float, c: float, gain: float, scale: float
+) -> tuple[float, float, float]:
+    """The desired rate of the two aim rows, and the aim angle.
+
+    It drives the angle ``φ`` between the aim axis and the direction ``u`` to the target to
+    zero, ``dφ/dt = -K φ``, also from behind. ``r = (b1·u, b2·u)`` and ``c = a·u`` are the
+    residual and the cosine (see :func:`aim_rows`); compiled for the kernel
+    (:mod:`motion_graph.ik.kernel`), plain Python without numba.
+
+    Returns:
+        ``(d1, d2, φ)``: the two rows' desired rates (scaled by ``scale`` [m]) and ``φ``
+        [rad].
+    """
+    sin_phi = math.sqrt(r1 * r1 + r2 * r2)
+    phi = math.atan2(sin_phi, c)
+    if sin_phi > 1e-9:
+        f = -gain * phi * c / sin_phi
+        return f * (scale * r1), f * (scale * r2), phi
+    if c < 0.0:  # exactly behind: turn in any direction
+        return gain * math.pi * scale, 0.0, phi
+    return 0.0, 0.0, phi
 
 
 def position_rows(
@@ -177,16 +204,7 @@ def aim_rows(
         v20, v21, v22,
         o20 + p1 * v22 - p2 * v21, o21 + p2 * v20 - p0 * v22, o22 + p0 * v21 - p1 * v20,
     )  # fmt: skip
-    # Desired rate: dφ/dt = -K φ, φ = angle between the axis and the target direction.
-    sin_phi = math.sqrt(r1 * r1 + r2 * r2)
-    phi = math.atan2(sin_phi, c)
-    if sin_phi > 1e-9:
-        f = -gain * phi * c / sin_phi
-        d1, d2 = f * sr1, f * sr2
-    elif c < 0.0:  # exactly behind: turn in any direction
-        d1, d2 = gain * math.pi * scale, 0.0
-    else:
-        d1 = d2 = 0.0
+    d1, d2, phi = aim_rate(r1, r2, c, gain, scale)
     # The target's own motion: dr/dt gains -Cv v_target, compensated feed-forward.
     vt0, vt1, vt2 = v[0], v[1], v[2]
     dx += (
