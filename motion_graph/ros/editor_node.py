@@ -51,7 +51,8 @@ from motion_graph.editor.live import LIVE_RATE_HZ, PERSON_PARTS_MOVABLE, LiveHub
 from motion_graph.geometry import matrix_to_quat_xyzw
 from motion_graph.ros import qos
 from motion_graph.ros.conversions import MessageError, joint_state_to_arrays, point_stamped_msg
-from motion_graph.ros.motion_node import PARAM_PREFIX, TARGET_FRAME_PREFIX, split_person_frame
+from motion_graph.ros.input_frames import split_person_frame
+from motion_graph.ros.motion_params import PARAM_PREFIX, TARGET_FRAME_PREFIX
 from motion_graph.ros.params import ParamSpec, declare, get_float, get_str
 from motion_graph.ros.person_sim import check_frame
 from motion_graph.ros.tf_io import TfListener

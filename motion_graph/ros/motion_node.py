@@ -57,8 +57,9 @@ simulation or bag restarted) the engine, whose trajectories need monotonic time,
 the new time from the posture last commanded, and the dynamic transforms are cleared (tf2
 does the same); a command's stamp is the engine time of its tick.
 
-Parameters: see :data:`PARAMETERS`; behaviour parameters ``params.<name>`` (double, range
-from the behaviour file) can be changed at any time while configured.
+Parameters: see :data:`~motion_graph.ros.motion_params.PARAMETERS`; behaviour parameters
+``params.<name>`` (double, range from the behaviour file) can be changed at any time while
+configured.
 
 Hot reload (no restart; used by the behaviour editor): while configured, setting ``behavior``
 to another file, or calling ``~/reload`` (``std_srvs/Trigger``) to read the current one again,
@@ -78,7 +79,6 @@ import sys
 import threading
 import time
 from array import array
-from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
@@ -99,7 +99,6 @@ from visualization_msgs.msg import MarkerArray
 from motion_graph.errors import MotionGraphError, ParameterError
 from motion_graph.geometry import Pose
 from motion_graph.graph import StampedPose
-from motion_graph.graph.node_types import PERSON_PARTS
 from motion_graph.ros import qos
 from motion_graph.ros.control_loop import ControlLoop, renice_threads, set_threads_fifo
 from motion_graph.ros.conversions import (
@@ -114,168 +113,32 @@ from motion_graph.ros.conversions import (
     target_markers,
 )
 from motion_graph.ros.entry import run_node
-from motion_graph.ros.lifecycle_base import ReleasingLifecycleNode
-from motion_graph.ros.params import ParamSpec, declare, get_bool, get_float, get_int, get_str
-from motion_graph.ros.person_sim import check_frame
-from motion_graph.ros.tf_io import TF_STATIC_TOPIC, TF_TOPIC, TfBroadcaster, TfListener
-from motion_graph.tf import FrameBuffer, FrameLoopError, StampedTransform, TransformError
-
-NODE_NAME = "motion_graph"
-PARAM_PREFIX = "params."
-"""Behaviour parameters are ROS parameters ``params.<name>``."""
-COMMAND_FORMATS = ("joint_state", "forward_position", "joint_trajectory")
-COMMAND_TOPICS = {
-    "joint_state": "/joint_commands",
-    "forward_position": "/forward_position_controller/commands",
-    "joint_trajectory": "/joint_trajectory_controller/joint_trajectory",
-}
-"""Topic of each ``command_topic_format``."""
-TARGET_TF_RATE_HZ = 50.0
-"""Most ``target/<name>`` TF messages per second."""
-MARKER_RATE_HZ = 10.0
-DIAGNOSTICS_PERIOD_S = 1.0
-JOINT_STATES_TOPIC = "/joint_states"
-AUX_MAX_DELAY_S = 0.05
-"""Longest wait of a stage of the optional outputs (markers, target frames, diagnostics) for a
-tick with time to spare; then it runs anyway [s]."""
-MIDDLEWARE_THREAD_PREFIX = "dds."
-"""Name prefix of Fast DDS's threads (receive, events, discovery)."""
-MAX_PARENT_WALK = 64
-"""Most ancestors checked for a parent conflict above a person frame."""
-PATH_SAMPLES = 12
-"""Points of a planned path in the markers."""
-TARGET_FRAME_PREFIX = "target/"
-_PERSON_PARTS_LONGEST_FIRST = tuple(sorted(PERSON_PARTS, key=len, reverse=True))
-_SPLIT_CACHE: dict[str, tuple[str, str] | None] = {}
-
-PARAMETERS = (
-    ParamSpec("behavior", "wave", "behaviour file (.yaml), or the name of a shipped one "
-              "(config/behaviors/<name>.yaml); read at configure; a change while configured "
-              "loads the new file (refused with the reason when it is invalid)", "string"),
-    ParamSpec("urdf", "", "robot URDF file; empty: the package's character; read at "
-              "configure", "string"),
-    ParamSpec("part_map", "", "part map binding body parts to robot frames; empty: the "
-              "character's; read at configure", "string"),
-    ParamSpec("control_rate", 200.0, "engine ticks per second [Hz]; read at activate",
-              min=1.0, max=1000.0),
-    ParamSpec("world_frame", "world", "fixed frame people, frames and targets are expressed "
-              "in", "string", check=check_frame),
-    ParamSpec("person_timeout_s", 2.0, "a person frame whose newest transform is older than "
-              "this is dropped from the inputs [s] (nodes' own timeout_s apply first)",
-              min=0.01, max=3600.0),
-    ParamSpec("publish_tf_targets", True, "publish every valid graph output as TF frame "
-              "target/<name> in world_frame", "bool"),
-    ParamSpec("command_topic_format", "joint_state", "joint_state: sensor_msgs/JointState on "
-              "/joint_commands; forward_position: std_msgs/Float64MultiArray on "
-              "/forward_position_controller/commands; joint_trajectory: "
-              "trajectory_msgs/JointTrajectory on /joint_trajectory_controller/joint_trajectory"
-              "; read at configure", "string", choices=COMMAND_FORMATS),
-    ParamSpec("require_measured_posture", True, "activate only from a measured posture: "
-              "activate fails (with the reason logged) when no /joint_states came within "
-              "measured_posture_timeout_s, so a real body is never commanded to jump from the "
-              "rest posture; false: start from the last command or the rest posture then "
-              "(bodies without /joint_states only)", "bool"),
-    ParamSpec("measured_posture_timeout_s", 2.0, "how long activate waits for /joint_states; "
-              "a posture measured up to this long before activate is used as it is [s]",
-              min=0.0, max=60.0),
-    ParamSpec("joint_states_timeout_s", 1.0, "with require_measured_posture: while active, "
-              "when /joint_states stop for this long (the driver died) the node holds (sends "
-              "no commands) and, when they come back, restarts the behaviour from the newly "
-              "measured posture; 0: never [s]", min=0.0, max=3600.0),
-    ParamSpec("autostart", False, "configure and activate at start-up without a lifecycle "
-              "manager (activation is retried every second while no posture was measured)",
-              "bool"),
-    ParamSpec("realtime_priority", 50, "SCHED_FIFO priority of the control thread, as "
-              "ros2_control's controller_manager uses (50, its default); refused without "
-              "CAP_SYS_NICE or an rtprio limit: a warning, and normal scheduling; 0: normal "
-              "scheduling; read at activate", "int", min=0, max=99),
-    ParamSpec("other_threads_nice", -10, "nice value given at activate to the process's "
-              "other threads (the executor and the middleware's receive threads, which "
-              "deliver /tf and /joint_states): about 9 times the CPU share of a normal "
-              "process, so a busy machine does not hold the inputs back, yet no real-time "
-              "thread that a message flood could keep busy; refused: a warning; 0: leave",
-              "int", min=-20, max=19),
-    ParamSpec("middleware_priority", 40, "SCHED_FIFO priority given at activate to the "
-              "middleware's threads (Fast DDS names them dds.*; they receive /tf and "
-              "/joint_states): below the control thread, so they never delay a tick, above "
-              "normal processes, so the inputs are not held back on a busy machine; their load "
-              "grows with the message rate; refused: a warning; 0: leave them to "
-              "other_threads_nice; read at activate", "int", min=0, max=99),
-    ParamSpec("python_switch_interval_s", 0.0005, "sys.setswitchinterval for the process: "
-              "how long another Python thread may keep the GIL while the woken control "
-              "thread waits (Python's default 0.005 is a whole period at 200 Hz); 0: leave "
-              "Python's; read at activate [s]", min=0.0, max=0.1),
+from motion_graph.ros.input_frames import (
+    behavior_frames,
+    conflict_above,
+    split_person_frame,
+    transform_pose,
 )
-"""The node's own parameters (the behaviour's are declared at configure)."""
-
-
-def split_person_frame(frame: str) -> tuple[str, str] | None:
-    """Split a REP-155 frame name ``<part>_<id>`` into ``(part, id)``; None if it is not one.
-
-    The part must be one of :data:`~motion_graph.graph.node_types.PERSON_PARTS` (the longest
-    matching one wins, so ``r_wrist_1`` is part ``r_wrist``) and the id non-empty letters,
-    digits or ``_``.
-    """
-    if frame in _SPLIT_CACHE:
-        return _SPLIT_CACHE[frame]
-    out = None
-    for part in _PERSON_PARTS_LONGEST_FIRST:
-        if frame.startswith(part + "_"):
-            pid = frame[len(part) + 1:]
-            if pid and all(c.isalnum() or c == "_" for c in pid):
-                out = (part, pid)
-            break
-    if len(_SPLIT_CACHE) < 10_000:  # frame names come from outside: bounded
-        _SPLIT_CACHE[frame] = out
-    return out
-
-
-class TickStats:
-    """Tick durations and deadline misses since the last :meth:`take`."""
-
-    def __init__(self) -> None:
-        self.durations_us: deque[float] = deque(maxlen=5000)
-        self.person_age_ms: deque[float] = deque(maxlen=5000)
-        self.missed = 0
-        self.missed_total = 0
-        self.ticks_total = 0
-        self.errors_total = 0
-        self._window_start = time.monotonic()
-
-    def add(self, duration_us: float, missed: int) -> None:
-        """Record one tick [µs] and the deadlines missed before it."""
-        self.durations_us.append(duration_us)
-        self.ticks_total += 1
-        self.missed += missed
-        self.missed_total += missed
-
-    def add_person_age(self, age_ms: float) -> None:
-        """Record how old the newest person transform a tick used was [ms]."""
-        self.person_age_ms.append(age_ms)
-
-    def take(self) -> dict[str, object]:
-        """Summary of the window, then start a new one."""
-        d = np.array(self.durations_us) if self.durations_us else np.zeros(1)
-        a = np.array(self.person_age_ms) if self.person_age_ms else None
-        now = time.monotonic()
-        out: dict[str, object] = {
-            "window [s]": f"{now - self._window_start:.4f}",
-            "ticks in window": len(self.durations_us),
-            "tick mean [us]": f"{float(d.mean()):.0f}",
-            "tick p99 [us]": f"{float(np.percentile(d, 99)):.0f}",
-            "tick max [us]": f"{float(d.max()):.0f}",
-            "missed deadlines in window": self.missed,
-            "missed deadlines total": self.missed_total,
-            "ticks total": self.ticks_total,
-            "tick errors total": self.errors_total,
-            "person input age p50 [ms]": "" if a is None else f"{float(np.median(a)):.1f}",
-            "person input age max [ms]": "" if a is None else f"{float(a.max()):.1f}",
-        }
-        self.durations_us.clear()
-        self.person_age_ms.clear()
-        self.missed = 0
-        self._window_start = now
-        return out
+from motion_graph.ros.lifecycle_base import ReleasingLifecycleNode
+from motion_graph.ros.motion_params import (
+    AUX_MAX_DELAY_S,
+    COMMAND_TOPICS,
+    DIAGNOSTICS_PERIOD_S,
+    JOINT_STATES_TOPIC,
+    MARKER_RATE_HZ,
+    MIDDLEWARE_THREAD_PREFIX,
+    NODE_NAME,
+    PARAM_PREFIX,
+    PARAMETERS,
+    PATH_SAMPLES,
+    TARGET_FRAME_PREFIX,
+    TARGET_TF_RATE_HZ,
+    behavior_path,
+)
+from motion_graph.ros.params import declare, get_bool, get_float, get_int, get_str
+from motion_graph.ros.tf_io import TF_STATIC_TOPIC, TF_TOPIC, TfBroadcaster, TfListener
+from motion_graph.ros.tick_stats import TickStats
+from motion_graph.tf import FrameBuffer, FrameLoopError, TransformError
 
 
 class MotionNode(ReleasingLifecycleNode):
@@ -488,7 +351,7 @@ class MotionNode(ReleasingLifecycleNode):
 
         urdf = Path(get_str(self, "urdf") or character_urdf())
         part_map_file = Path(get_str(self, "part_map") or character_part_map())
-        path = _behavior_path(get_str(self, "behavior"))
+        path = behavior_path(get_str(self, "behavior"))
         self._urdf_xml = urdf.read_text(encoding="utf-8")
         robot, part_map = load_robot(urdf, part_map_file)
         spec = load_behavior(path, part_names=part_map.parts.keys())
@@ -502,7 +365,7 @@ class MotionNode(ReleasingLifecycleNode):
         self._command_msg = None
         self._have_measured = False
         self._q_last = None
-        self._frame_names = _frame_names(engine)
+        self._frame_names = behavior_frames(engine)
         self._robot_frames = frozenset(engine.robot.frame_names)
         self._format = get_str(self, "command_topic_format")
         self._world = get_str(self, "world_frame")
@@ -525,7 +388,7 @@ class MotionNode(ReleasingLifecycleNode):
 
         if self._robot is None or self._part_map is None:
             raise MotionGraphError("not configured: the behaviour is read at configure")
-        path = _behavior_path(behavior)
+        path = behavior_path(behavior)
         spec = load_behavior(path, part_names=self._part_map.parts.keys())
         return MotionEngine(spec, self._robot, self._part_map)
 
@@ -541,7 +404,7 @@ class MotionNode(ReleasingLifecycleNode):
                 engine.params[name] = live
         self._undeclare_behavior_params()
         self._engine = engine
-        self._frame_names = _frame_names(engine)
+        self._frame_names = behavior_frames(engine)
         self._robot_frames = frozenset(engine.robot.frame_names)
         engine.add_transition_listener(self._on_transition)
         self._declare_behavior_params()
@@ -829,7 +692,8 @@ class MotionNode(ReleasingLifecycleNode):
             except TransformError:
                 frames.pop(name, None)
                 continue
-            frames[name] = StampedPose(_pose(T_world_from_frame), now_s if stamp is None else stamp)
+            frames[name] = StampedPose(
+                transform_pose(T_world_from_frame), now_s if stamp is None else stamp)
         people: dict[str, dict[str, StampedPose]] = {}
         newest: float | None = None
         robot_frames = self._robot_frames
@@ -845,7 +709,7 @@ class MotionNode(ReleasingLifecycleNode):
                 stamp = buf.latest_stamp(frame)
                 if stamp is not None and now_s - stamp > self._person_timeout_s:
                     continue
-                if conflicts and _conflict_above(buf, frame, conflicts):
+                if conflicts and conflict_above(buf, frame, conflicts):
                     self.person_frames_two_parents += 1  # ambiguous: where is it? lost
                     continue
                 T_world_from_frame = buf.lookup(world, frame)
@@ -857,7 +721,7 @@ class MotionNode(ReleasingLifecycleNode):
                 continue
             part, pid = split
             people.setdefault(pid, {})[part] = StampedPose(
-                _pose(T_world_from_frame), now_s if stamp is None else stamp)
+                transform_pose(T_world_from_frame), now_s if stamp is None else stamp)
             if stamp is not None and (newest is None or stamp > newest):
                 newest = stamp
         engine.inputs.people = people
@@ -1177,44 +1041,6 @@ class MotionNode(ReleasingLifecycleNode):
         arr.status = [diagnostic_status(
             f"{self.get_name()}: motion engine", _level(level), message, values)]
         self._diag_pub.publish(arr)
-
-
-def _behavior_path(behavior: str) -> Path:
-    """The file of a ``behavior`` parameter value; MotionGraphError when there is none."""
-    from motion_graph.resources import behavior_file
-
-    path = behavior_file(behavior)
-    if not path.is_file():
-        raise MotionGraphError(
-            f"behaviour {behavior!r}: no such file {path} (give a .yaml path or a shipped "
-            "name such as 'wave' or 'hand_match')"
-        )
-    return path
-
-
-def _frame_names(engine) -> tuple[str, ...]:
-    """The TF frames the engine's ``frame`` nodes read."""
-    return tuple(sorted({
-        str(n.settings["frame"]) for n in engine.behavior.graph.nodes
-        if n.type == "frame" and "frame" in n.settings
-    }))
-
-
-def _conflict_above(buf: FrameBuffer, frame: str, conflicts: dict[str, tuple[str, ...]]) -> bool:
-    """Whether ``frame`` or one of its ancestors has a parent conflict."""
-    f: str | None = frame
-    for _ in range(MAX_PARENT_WALK):
-        if f is None:
-            return False
-        if f in conflicts:
-            return True
-        f = buf.parent(f)
-    return False
-
-
-def _pose(transform: StampedTransform) -> Pose:
-    """A looked-up transform as a (writable) pose."""
-    return Pose(np.array(transform.p), np.array(transform.R))
 
 
 def _level(level: object) -> int:

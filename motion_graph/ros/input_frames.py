@@ -1,0 +1,66 @@
+"""The TF frames the motion node reads as inputs, and what it checks about them.
+
+* the frames of the behaviour's ``frame`` nodes (:func:`behavior_frames`);
+* people: REP-155 frames ``<part>_<id>`` (:func:`split_person_frame`), left out when they or
+  an ancestor have two parents (:func:`conflict_above`);
+* a looked-up transform as the pose the engine takes (:func:`transform_pose`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from motion_graph.geometry import Pose
+from motion_graph.graph.node_types import PERSON_PARTS
+from motion_graph.tf import FrameBuffer, StampedTransform
+
+MAX_PARENT_WALK = 64
+"""Most ancestors checked for a parent conflict above a person frame."""
+_PERSON_PARTS_LONGEST_FIRST = tuple(sorted(PERSON_PARTS, key=len, reverse=True))
+_SPLIT_CACHE: dict[str, tuple[str, str] | None] = {}
+
+
+def split_person_frame(frame: str) -> tuple[str, str] | None:
+    """Split a REP-155 frame name ``<part>_<id>`` into ``(part, id)``; None if it is not one.
+
+    The part must be one of :data:`~motion_graph.graph.node_types.PERSON_PARTS` (the longest
+    matching one wins, so ``r_wrist_1`` is part ``r_wrist``) and the id non-empty letters,
+    digits or ``_``.
+    """
+    if frame in _SPLIT_CACHE:
+        return _SPLIT_CACHE[frame]
+    out = None
+    for part in _PERSON_PARTS_LONGEST_FIRST:
+        if frame.startswith(part + "_"):
+            pid = frame[len(part) + 1:]
+            if pid and all(c.isalnum() or c == "_" for c in pid):
+                out = (part, pid)
+            break
+    if len(_SPLIT_CACHE) < 10_000:  # frame names come from outside: bounded
+        _SPLIT_CACHE[frame] = out
+    return out
+
+
+def behavior_frames(engine) -> tuple[str, ...]:  # engine: MotionEngine
+    """The TF frames the engine's ``frame`` nodes read."""
+    return tuple(sorted({
+        str(n.settings["frame"]) for n in engine.behavior.graph.nodes
+        if n.type == "frame" and "frame" in n.settings
+    }))
+
+
+def conflict_above(buf: FrameBuffer, frame: str, conflicts: dict[str, tuple[str, ...]]) -> bool:
+    """Whether ``frame`` or one of its ancestors has a parent conflict."""
+    f: str | None = frame
+    for _ in range(MAX_PARENT_WALK):
+        if f is None:
+            return False
+        if f in conflicts:
+            return True
+        f = buf.parent(f)
+    return False
+
+
+def transform_pose(transform: StampedTransform) -> Pose:
+    """A looked-up transform as a (writable) pose."""
+    return Pose(np.array(transform.p), np.array(transform.R))

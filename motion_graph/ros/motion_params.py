@@ -1,0 +1,121 @@
+"""The motion node's name, topics, rates and parameter table.
+
+The node, its inputs, outputs and lifecycle are documented in
+:mod:`motion_graph.ros.motion_node`; this module holds the constants it is built from, so
+that other nodes (the behaviour editor) can use them without importing the node.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from motion_graph.errors import MotionGraphError
+from motion_graph.ros.params import ParamSpec
+from motion_graph.ros.person_sim import check_frame
+
+NODE_NAME = "motion_graph"
+PARAM_PREFIX = "params."
+"""Behaviour parameters are ROS parameters ``params.<name>``."""
+COMMAND_FORMATS = ("joint_state", "forward_position", "joint_trajectory")
+COMMAND_TOPICS = {
+    "joint_state": "/joint_commands",
+    "forward_position": "/forward_position_controller/commands",
+    "joint_trajectory": "/joint_trajectory_controller/joint_trajectory",
+}
+"""Topic of each ``command_topic_format``."""
+TARGET_TF_RATE_HZ = 50.0
+"""Most ``target/<name>`` TF messages per second."""
+MARKER_RATE_HZ = 10.0
+DIAGNOSTICS_PERIOD_S = 1.0
+JOINT_STATES_TOPIC = "/joint_states"
+AUX_MAX_DELAY_S = 0.05
+"""Longest wait of a stage of the optional outputs (markers, target frames, diagnostics) for a
+tick with time to spare; then it runs anyway [s]."""
+MIDDLEWARE_THREAD_PREFIX = "dds."
+"""Name prefix of Fast DDS's threads (receive, events, discovery)."""
+PATH_SAMPLES = 12
+"""Points of a planned path in the markers."""
+TARGET_FRAME_PREFIX = "target/"
+
+PARAMETERS = (
+    ParamSpec("behavior", "wave", "behaviour file (.yaml), or the name of a shipped one "
+              "(config/behaviors/<name>.yaml); read at configure; a change while configured "
+              "loads the new file (refused with the reason when it is invalid)", "string"),
+    ParamSpec("urdf", "", "robot URDF file; empty: the package's character; read at "
+              "configure", "string"),
+    ParamSpec("part_map", "", "part map binding body parts to robot frames; empty: the "
+              "character's; read at configure", "string"),
+    ParamSpec("control_rate", 200.0, "engine ticks per second [Hz]; read at activate",
+              min=1.0, max=1000.0),
+    ParamSpec("world_frame", "world", "fixed frame people, frames and targets are expressed "
+              "in", "string", check=check_frame),
+    ParamSpec("person_timeout_s", 2.0, "a person frame whose newest transform is older than "
+              "this is dropped from the inputs [s] (nodes' own timeout_s apply first)",
+              min=0.01, max=3600.0),
+    ParamSpec("publish_tf_targets", True, "publish every valid graph output as TF frame "
+              "target/<name> in world_frame", "bool"),
+    ParamSpec("command_topic_format", "joint_state", "joint_state: sensor_msgs/JointState on "
+              "/joint_commands; forward_position: std_msgs/Float64MultiArray on "
+              "/forward_position_controller/commands; joint_trajectory: "
+              "trajectory_msgs/JointTrajectory on /joint_trajectory_controller/joint_trajectory"
+              "; read at configure", "string", choices=COMMAND_FORMATS),
+    ParamSpec("require_measured_posture", True, "activate only from a measured posture: "
+              "activate fails (with the reason logged) when no /joint_states came within "
+              "measured_posture_timeout_s, so a real body is never commanded to jump from the "
+              "rest posture; false: start from the last command or the rest posture then "
+              "(bodies without /joint_states only)", "bool"),
+    ParamSpec("measured_posture_timeout_s", 2.0, "how long activate waits for /joint_states; "
+              "a posture measured up to this long before activate is used as it is [s]",
+              min=0.0, max=60.0),
+    ParamSpec("joint_states_timeout_s", 1.0, "with require_measured_posture: while active, "
+              "when /joint_states stop for this long (the driver died) the node holds (sends "
+              "no commands) and, when they come back, restarts the behaviour from the newly "
+              "measured posture; 0: never [s]", min=0.0, max=3600.0),
+    ParamSpec("autostart", False, "configure and activate at start-up without a lifecycle "
+              "manager (activation is retried every second while no posture was measured)",
+              "bool"),
+    ParamSpec("realtime_priority", 50, "SCHED_FIFO priority of the control thread, as "
+              "ros2_control's controller_manager uses (50, its default); refused without "
+              "CAP_SYS_NICE or an rtprio limit: a warning, and normal scheduling; 0: normal "
+              "scheduling; read at activate", "int", min=0, max=99),
+    ParamSpec("other_threads_nice", -10, "nice value given at activate to the process's "
+              "other threads (the executor and the middleware's receive threads, which "
+              "deliver /tf and /joint_states): about 9 times the CPU share of a normal "
+              "process, so a busy machine does not hold the inputs back, yet no real-time "
+              "thread that a message flood could keep busy; refused: a warning; 0: leave",
+              "int", min=-20, max=19),
+    ParamSpec("middleware_priority", 40, "SCHED_FIFO priority given at activate to the "
+              "middleware's threads (Fast DDS names them dds.*; they receive /tf and "
+              "/joint_states): below the control thread, so they never delay a tick, above "
+              "normal processes, so the inputs are not held back on a busy machine; their load "
+              "grows with the message rate; refused: a warning; 0: leave them to "
+              "other_threads_nice; read at activate", "int", min=0, max=99),
+    ParamSpec("python_switch_interval_s", 0.0005, "sys.setswitchinterval for the process: "
+              "how long another Python thread may keep the GIL while the woken control "
+              "thread waits (Python's default 0.005 is a whole period at 200 Hz); 0: leave "
+              "Python's; read at activate [s]", min=0.0, max=0.1),
+)
+"""The node's own parameters (the behaviour's are declared at configure)."""
+
+
+def behavior_path(behavior: str) -> Path:
+    """The file of a ``behavior`` parameter value.
+
+    Args:
+        behavior: A behaviour file (.yaml) or the name of a shipped one.
+
+    Returns:
+        The behaviour file.
+
+    Raises:
+        MotionGraphError: There is no such file.
+    """
+    from motion_graph.resources import behavior_file
+
+    path = behavior_file(behavior)
+    if not path.is_file():
+        raise MotionGraphError(
+            f"behaviour {behavior!r}: no such file {path} (give a .yaml path or a shipped "
+            "name such as 'wave' or 'hand_match')"
+        )
+    return path
