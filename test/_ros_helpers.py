@@ -116,3 +116,10 @@ class Probe:
 def log_text(log: Path) -> str:
     """What a child wrote so far."""
     return log.read_text(errors="replace") if log.exists() else ""
+
+
+def assert_clean_exit(code: int | None, log: Path) -> None:
+    """A child stopped by :func:`stop` exited cleanly: code 0 or -2 (SIGINT), no traceback."""
+    text = log_text(log)
+    assert code in (0, -2), f"exit code {code}\n{text}"
+    assert "Traceback" not in text, text

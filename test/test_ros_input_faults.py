@@ -28,7 +28,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("tf2_msgs.msg")
 
-from _ros_helpers import REPO, Probe, log_text, spawn, spawn_node, stop
+from _ros_helpers import REPO, Probe, assert_clean_exit, log_text, spawn, spawn_node, stop
 from _tf_flood import sent_time
 
 pytestmark = pytest.mark.ros
@@ -206,8 +206,7 @@ def node(tmp_path_factory) -> Iterator[tuple[object, Path, Watch]]:
     finally:
         probe.close()
         code = stop(proc)
-    assert code in (0, -2), f"exit code {code}\n{log_text(log)}"
-    assert "Traceback" not in log_text(log), log_text(log)
+    assert_clean_exit(code, log)
 
 
 def _follow(watch: Watch, timeout_s: float = 10.0) -> None:
@@ -467,9 +466,8 @@ def test_sim_clock_jumps(tmp_path: Path) -> None:
     finally:
         probe.close()
         code = stop(proc)
+    assert_clean_exit(code, log)
     text = log_text(log)
-    assert code in (0, -2), f"exit code {code}\n{text}"
-    assert "Traceback" not in text, text
     stamps = np.array([t for t, _ in cmds])
     steps = np.diff(stamps)
     # The engine's time only goes back once, at the backward jump, where it restarts.

@@ -21,7 +21,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("tf2_msgs.msg")
 
-from _ros_helpers import REPO, Probe, log_text, spawn, spawn_node, stop
+from _ros_helpers import REPO, Probe, assert_clean_exit, log_text, spawn, spawn_node, stop
 from _tf_flood import sent_time
 
 pytestmark = pytest.mark.ros
@@ -126,8 +126,7 @@ def test_person_tf_is_fresh_under_a_2khz_flood(tmp_path: Path) -> None:
     # periods after the previous one), whatever else the machine runs.
     assert ticks >= (1.0 - MAX_MISSED) * RATE_HZ * span_s, summary
     assert missed <= MAX_MISSED * ticks, summary
-    assert code in (0, -2), f"exit code {code}\n{log_text(log)}"
-    assert "Traceback" not in log_text(log), log_text(log)
+    assert_clean_exit(code, log)
 
 
 def test_activate_needs_a_measured_posture(tmp_path: Path) -> None:
@@ -191,8 +190,7 @@ def test_activate_needs_a_measured_posture(tmp_path: Path) -> None:
     finally:
         probe.close()
         code = stop(proc)
-    assert code in (0, -2), f"exit code {code}\n{log_text(log)}"
-    assert "Traceback" not in log_text(log), log_text(log)
+    assert_clean_exit(code, log)
 
 
 def test_body_and_motion_node_restarts(tmp_path: Path) -> None:

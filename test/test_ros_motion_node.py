@@ -19,7 +19,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("tf2_msgs.msg")
 
-from _ros_helpers import REPO, Probe, log_text, spawn_node, stop
+from _ros_helpers import REPO, Probe, assert_clean_exit, log_text, spawn_node, stop
 
 pytestmark = pytest.mark.ros
 
@@ -254,5 +254,4 @@ def test_motion_node_story(tmp_path: Path) -> None:
     finally:
         probe.close()
         code = stop(proc)
-    assert code in (0, -2), f"exit code {code}\n{log_text(log)}"
-    assert "Traceback" not in log_text(log), log_text(log)
+    assert_clean_exit(code, log)
