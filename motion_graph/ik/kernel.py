@@ -543,6 +543,11 @@ def ik_step(
 _warm = False
 
 
+def is_warm() -> bool:
+    """Whether :func:`warm_up` has run in this process (the next solver starts at once)."""
+    return _warm
+
+
 def warm_up() -> None:
     """Compile (or load from the disk cache) :func:`ik_step` now, once per process.
 

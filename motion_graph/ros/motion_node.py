@@ -388,8 +388,16 @@ class MotionNode(ReleasingLifecycleNode):
 
         if self._robot is None or self._part_map is None:
             raise MotionGraphError("not configured: the behaviour is read at configure")
+        from motion_graph import jit
+        from motion_graph.ik import kernel
+
         path = behavior_path(behavior)
         spec = load_behavior(path, part_names=self._part_map.parts.keys())
+        if jit.ENABLED and not kernel.is_warm():
+            self.get_logger().info(
+                "loading the compiled IK step (< 1 s from its cache; the first start after "
+                "an install or an update compiles it, about 20 s on 2 cores)"
+            )
         return MotionEngine(spec, self._robot, self._part_map)
 
     def _swap_engine(self, engine) -> None:
