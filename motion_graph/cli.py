@@ -96,6 +96,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """``motion-graph bench``."""
     from motion_graph.bench.runner import run_benchmarks
 
+    if args.profile is not None:
+        from motion_graph.bench.profile import profile_tick
+
+        out = Path(args.profile)
+        shares = profile_tick(out)
+        print(f"call tree: {out / 'tick.html'}, {out / 'tick.txt'}")
+        print("share of MotionEngine.tick (pyinstrument samples):")
+        for name, share in shares:
+            print(f"  {100 * share:5.1f} %  {name}")
+        return EXIT_OK
     results = run_benchmarks(quick=args.quick, progress=not args.json)
     if args.json:
         print(json.dumps(results, indent=2, sort_keys=True))
@@ -222,6 +232,9 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmarks")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
+    b.add_argument("--profile", metavar="DIR", default=None,
+                   help="instead of the benchmarks, profile the control tick with pyinstrument "
+                        "into DIR (tick.html, tick.txt) and print each part's share")
     b.set_defaults(fn=cmd_bench)
 
     s = sub.add_parser("schema", help="the behaviour-file JSON schema")

@@ -61,3 +61,17 @@ def test_pink_benchmark_reports_instead_of_failing_without_pink(
     monkeypatch.setattr(pink_compare, "pink_missing", lambda: "No module named 'pink'")
     out = pink_compare.pink_results(quick=True)
     assert out == {"pink_available": False, "pink_unavailable_reason": "No module named 'pink'"}
+
+
+def test_tick_profile_writes_the_call_tree_and_splits_the_tick(tmp_path: Path) -> None:
+    from motion_graph.bench.profile import profile_tick
+
+    shares = profile_tick(tmp_path, n_ticks=400)
+    assert (tmp_path / "tick.html").stat().st_size > 0
+    text = (tmp_path / "tick.txt").read_text(encoding="utf-8")
+    assert "MotionEngine.tick" in text
+    names = [name for name, _ in shares]
+    # The tick's parts, each sampled; children of one frame split its time exactly.
+    for part in ("update_position", "evaluate (graph.py)", "_refresh_own_parts", "step"):
+        assert any(n.startswith(part) for n in names), names
+    assert sum(share for _, share in shares) == pytest.approx(1.0, abs=1e-9)
