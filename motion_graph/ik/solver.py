@@ -59,6 +59,12 @@ from one matrix product; the row layout and work buffers per activation state ar
 :mod:`motion_graph.ik.layout`. The kinematics of the last posture are kept: a step right
 after :meth:`IkSolver.part_pose_arrays` (or :meth:`IkSolver.errors`, as in
 :meth:`IkSolver.solve`) at the same posture computes no kinematics.
+
+With numba installed (and :attr:`IkSettings.compiled`, the default), :meth:`IkSolver.step`
+runs everything after the kinematics as one compiled call,
+:func:`motion_graph.ik.kernel.ik_step`; the numpy code in this module is then the reference
+it is tested against (``test/test_ik_kernel.py``) and the fallback without numba.
+:meth:`IkSolver.task_jacobian` and :meth:`IkSolver.errors` always use the numpy code.
 """
 
 from __future__ import annotations
