@@ -1,6 +1,7 @@
 """The TF frames the motion node reads as inputs, and what it checks about them.
 
 * the frames of the behaviour's ``frame`` nodes (:func:`behavior_frames`);
+* the person parts it can use (:func:`behavior_person_parts`);
 * people: REP-155 frames ``<part>_<id>`` (:func:`split_person_frame`), left out when they or
   an ancestor have two parents (:func:`conflict_above`);
 * a looked-up transform as the pose the engine takes (:func:`transform_pose`).
@@ -11,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from motion_graph.geometry import Pose
+from motion_graph.graph.inputs import REFERENCE_PARTS
 from motion_graph.graph.node_types import PERSON_PARTS
 from motion_graph.tf import FrameBuffer, StampedTransform
 
@@ -47,6 +49,23 @@ def behavior_frames(engine) -> tuple[str, ...]:  # engine: MotionEngine
         str(n.settings["frame"]) for n in engine.behavior.graph.nodes
         if n.type == "frame" and "frame" in n.settings
     }))
+
+
+def behavior_person_parts(engine) -> frozenset[str]:  # engine: MotionEngine
+    """The person parts the engine can use: its person nodes' and the reference parts.
+
+    The reference parts choose the nearest person
+    (:data:`~motion_graph.graph.inputs.REFERENCE_PARTS`). The node reads only these frames
+    of each person from TF: a tracker publishes 15 or more parts per person, and each
+    lookup costs tens of µs per tick.
+    """
+    graph = engine.graph
+    used = {
+        str(graph.node(n.name).part)
+        for n in engine.behavior.graph.nodes
+        if n.type == "person"
+    }
+    return frozenset(used | set(REFERENCE_PARTS))
 
 
 def conflict_above(buf: FrameBuffer, frame: str, conflicts: dict[str, tuple[str, ...]]) -> bool:

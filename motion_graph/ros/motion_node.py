@@ -115,6 +115,7 @@ from motion_graph.ros.conversions import (
 from motion_graph.ros.entry import run_node
 from motion_graph.ros.input_frames import (
     behavior_frames,
+    behavior_person_parts,
     conflict_above,
     split_person_frame,
     transform_pose,
@@ -178,6 +179,7 @@ class MotionNode(ReleasingLifecycleNode):
         # State of a configured node.
         self._behavior_params: tuple[str, ...] = ()
         self._frame_names: tuple[str, ...] = ()
+        self._person_parts: frozenset[str] = frozenset()
         self._robot_frames: frozenset[str] = frozenset()
         self._names: tuple[str, ...] = ()
         self._index: dict[str, int] = {}
@@ -366,6 +368,7 @@ class MotionNode(ReleasingLifecycleNode):
         self._have_measured = False
         self._q_last = None
         self._frame_names = behavior_frames(engine)
+        self._person_parts = behavior_person_parts(engine)
         self._robot_frames = frozenset(engine.robot.frame_names)
         self._format = get_str(self, "command_topic_format")
         self._world = get_str(self, "world_frame")
@@ -413,6 +416,7 @@ class MotionNode(ReleasingLifecycleNode):
         self._undeclare_behavior_params()
         self._engine = engine
         self._frame_names = behavior_frames(engine)
+        self._person_parts = behavior_person_parts(engine)
         self._robot_frames = frozenset(engine.robot.frame_names)
         engine.add_transition_listener(self._on_transition)
         self._declare_behavior_params()
@@ -704,14 +708,14 @@ class MotionNode(ReleasingLifecycleNode):
                 transform_pose(T_world_from_frame), now_s if stamp is None else stamp)
         people: dict[str, dict[str, StampedPose]] = {}
         newest: float | None = None
-        robot_frames = self._robot_frames
+        robot_frames, person_parts = self._robot_frames, self._person_parts
         conflicts = buf.parent_conflicts(now_s)
         self._conflict_frames = conflicts
         for frame in buf.frames():
             if frame in robot_frames:  # the robot's own links (r_wrist_link) are not people
                 continue
             split = split_person_frame(frame)
-            if split is None:
+            if split is None or split[0] not in person_parts:
                 continue
             try:
                 stamp = buf.latest_stamp(frame)
