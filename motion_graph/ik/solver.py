@@ -210,7 +210,8 @@ class IkSolver:
         self._pivot_ok = math.sqrt(self._eps2 + self._lam0_2)
         # Weighted singular values below 1e-3 λ0 [m] count as exactly uncontrollable.
         self._sigma_floor2 = (1e-3 * s.damping) ** 2
-        self._last_extra = self._lay.no_extra
+        #: Extra damping λ² [m²] per task of the last step (the compiled step's own array).
+        self._last_extra: list[float] | FloatArray = self._lay.no_extra
         # Kinematics cache: ``self._data`` holds the joint Jacobians (and placements) of
         # the posture whose bytes are ``_kin_key`` (while ``_kin_valid``); ``_kin_h`` holds
         # every part's pose there when ``_place_all``. So a step right after
@@ -657,7 +658,7 @@ class IkSolver:
         if status & kernel.FROZEN_CHANGED:
             self._set_frozen(tuple(np.flatnonzero(self._frozen_mask).tolist()))
         self.last_frozen = self._frozen_names
-        self._last_extra = lay.extra.tolist()
+        self._last_extra = lay.extra  # read (and copied) only by last_damping
         return out[0], out[1]
 
     def _set_step_length(self, dt_s: float) -> None:
