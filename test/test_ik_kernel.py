@@ -34,10 +34,10 @@ def test_numba_compiles_the_step() -> None:
     assert jit.ENABLED, "numba is a runtime dependency (requirements.txt): install it"
 
 
-def pair(robot: RobotModel, part_map: PartMap, **settings: float) -> tuple[IkSolver, IkSolver]:
-    """The compiled solver and the numpy one, with the same settings."""
-    fast = IkSolver(robot, part_map, IkSettings(compiled=True, **settings))  # type: ignore[arg-type]
-    ref = IkSolver(robot, part_map, IkSettings(compiled=False, **settings))  # type: ignore[arg-type]
+def pair(robot: RobotModel, part_map: PartMap) -> tuple[IkSolver, IkSolver]:
+    """The compiled solver and the numpy one, default settings otherwise."""
+    fast = IkSolver(robot, part_map, IkSettings(compiled=True))
+    ref = IkSolver(robot, part_map, IkSettings(compiled=False))
     assert fast._use_kernel and not ref._use_kernel
     return fast, ref
 
