@@ -37,6 +37,7 @@ import math
 
 import numpy as np
 
+from motion_graph import jit
 from motion_graph.geometry import FloatArray
 from motion_graph.ik.dls import dls_solve
 from motion_graph.ik.layout import (
@@ -197,6 +198,9 @@ def ik_step(
         frozen[j] = fz[j]
     return status
 
+
+if jit.AHEAD is not None:  # the same function, compiled ahead of time (motion_graph.aot)
+    ik_step = jit.AHEAD.ik_step
 
 _warm = False
 

@@ -39,10 +39,12 @@ from typing import Any
 import rclpy
 import rclpy.exceptions
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import ROSClock
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.timer import Timer
 
+from motion_graph import jit
 from motion_graph.control import BehaviorController, FrameInputs
 from motion_graph.control.humans import TrackedHumans
 from motion_graph.control.jobs import StagedJobs
@@ -128,6 +130,7 @@ class MotionNode(ReleasingLifecycleNode):
                        catch_up_s=BINDINGS_PERIOD_S)
         self._reload = HotReload(self, self._lock, self._params, self._now_s,
                                  lambda: self._loop is not None)
+        self._answer_during_transitions()
         if get_bool(self, "autostart"):
             self._schedule_autostart()
 
@@ -186,6 +189,7 @@ class MotionNode(ReleasingLifecycleNode):
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Load robot, part map and behaviour; create publishers and subscriptions."""
+        started = time.monotonic()
         if (failed := self._configure_step(self._load, (MotionGraphError, OSError))) is not None:
             return failed
         control = self._control
@@ -200,23 +204,30 @@ class MotionNode(ReleasingLifecycleNode):
         self._create_handles(control)
         fmt = get_str(self, "command_topic_format")
         self.get_logger().info(
-            f"configured: behaviour {control.engine.behavior.name!r} "
-            f"({control.engine.behavior.source}), {len(control.joint_names)} joints, "
-            f"frames {list(self._inputs.frame_names)}, commands as {fmt} on "
-            f"{COMMAND_TOPICS[fmt]}")
+            f"configured in {time.monotonic() - started:.2f} s: behaviour "
+            f"{control.engine.behavior.name!r} ({control.engine.behavior.source}), "
+            f"{len(control.joint_names)} joints, frames {list(self._inputs.frame_names)}, "
+            f"commands as {fmt} on {self.resolve_topic_name(COMMAND_TOPICS[fmt])} "
+            f"(compiled IK: {jit.MODE})")
         return TransitionCallbackReturn.SUCCESS
 
     def _load(self) -> None:
+        """Read the files and build the controller (off the executor: seconds on a busy host)."""
         urdf = Path(get_str(self, "urdf") or character_urdf())
-        self._urdf_xml = urdf.read_text(encoding="utf-8")
-        self._inputs = FrameInputs(FrameBuffer(cache_time_s=10.0), get_str(self, "world_frame"),
-                                   get_float(self, "person_timeout_s"))
-        self._inputs.humans = TrackedHumans()
-        if self._inputs.glitches is not None:
-            self._inputs.glitches.settings = glitch_settings(self)
-        control = BehaviorController.from_files(
-            get_str(self, "behavior"), urdf, get_str(self, "part_map") or None,
-            inputs=self._inputs, settings=controller_settings(self), log=self.get_logger())
+        behavior, part_map = get_str(self, "behavior"), get_str(self, "part_map") or None
+        inputs = FrameInputs(FrameBuffer(cache_time_s=10.0), get_str(self, "world_frame"),
+                             get_float(self, "person_timeout_s"))
+        inputs.humans = TrackedHumans()
+        if inputs.glitches is not None:
+            inputs.glitches.settings = glitch_settings(self)
+        settings, log = controller_settings(self), self.get_logger()
+
+        def load() -> tuple[str, BehaviorController]:
+            return urdf.read_text(encoding="utf-8"), BehaviorController.from_files(
+                behavior, urdf, part_map, inputs=inputs, settings=settings, log=log)
+
+        self._urdf_xml, control = self._off_executor(load, "configure")
+        self._inputs = inputs
         control.add_transition_listener(self._on_transition)
         control.on_restart = self._on_restart
         control.choose_person(get_str(self, "chosen_person") or None)
@@ -225,9 +236,10 @@ class MotionNode(ReleasingLifecycleNode):
 
     def _create_handles(self, control: BehaviorController) -> None:
         assert self._inputs is not None
-        self._io = MotionInputs(self, self._inputs.buffer, control, self._on_event)
+        self._io = MotionInputs(self, self._inputs, control, self._on_event)
         self._out = MotionOutputs(self, get_str(self, "command_topic_format"),
-                                  control.joint_names, get_str(self, "world_frame"))
+                                  control.joint_names, get_str(self, "world_frame"),
+                                  get_bool(self, "publish_robot_description"))
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._diagnostics_timer)
         self._out.publish_description(self._urdf_xml)
         self._agent = AgentOutputs(self)
@@ -266,12 +278,14 @@ class MotionNode(ReleasingLifecycleNode):
         self._start_loop(settings.period_s)
         self.get_logger().info(
             f"active: {1.0 / settings.period_s:g} Hz ({self._scheduling}), starting from the "
-            f"{posture.describe(JOINT_STATES_TOPIC)}, state {control.engine.state!r}")
+            f"{posture.describe(self.resolve_topic_name(JOINT_STATES_TOPIC))}, "
+            f"state {control.engine.state!r}")
         return super().on_activate(state)
 
     def _start_loop(self, period_s: float) -> None:
         """Start the control thread (see :mod:`motion_graph.control.loop`)."""
         self._jobs.clear()  # unfinished outputs of an earlier activation
+        self._jobs.reserve_s = 0.5 * period_s  # optional stages only in the lighter ticks
         self._jobs.schedule_from(time.monotonic() + DIAGNOSTICS_PERIOD_S, "diagnostics")
         self._loop, middleware_threads, warnings = start_control_loop(
             period_s, self._tick, loop_scheduling(self), on_error=self._on_loop_error,
@@ -340,7 +354,15 @@ class MotionNode(ReleasingLifecycleNode):
             self._report("TF drain", exc)
 
     def _now_s(self) -> float:
-        return float(self.get_clock().now().nanoseconds) * 1e-9
+        """The node's ROS time [s].
+
+        Simulated (``/clock``) with ``use_sim_time``, else the wall clock: what
+        ``Clock.now()`` reads then, without making a ``Time`` object.
+        """
+        clock = self.get_clock()
+        if isinstance(clock, ROSClock) and not clock.ros_time_is_active:
+            return time.time_ns() * 1e-9
+        return float(clock.now().nanoseconds) * 1e-9
 
     def _time_left_s(self) -> float | None:
         loop = self._loop
@@ -354,6 +376,9 @@ class MotionNode(ReleasingLifecycleNode):
         thread (normal priority) they would hold the lock and the GIL that the tick needs,
         and a busy machine can preempt that thread for tens of ms while it holds them.
         """
+        loop = self._loop
+        if loop is not None:
+            self._stats.add_lateness(loop.lateness_s * 1e6)
         with self._lock:
             self._tick_locked(missed)
             self._jobs.run("diagnostics", time.monotonic())
@@ -435,13 +460,16 @@ class MotionNode(ReleasingLifecycleNode):
         lifecycle = str(self._state_machine.current_state[1])
         values.update(status_values(lifecycle, control, self._io, self._scheduling))
         out.diagnostics.publish(motion_diagnostics(
-            self.get_name(), lifecycle, control, values, self._stats.errors_total,
+            self.get_fully_qualified_name().lstrip("/"),  # c1/motion_graph in namespace c1
+            lifecycle, control, values, self._stats.errors_total,
             self.get_clock().now().to_msg()))
 
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of the ``motion_node`` executable."""
-    return run_node("motion_node", MotionNode, args, release=lambda n: n._release())
+    # Threads: one for a transition, the others answer the lifecycle services meanwhile.
+    return run_node("motion_node", MotionNode, args, release=lambda n: n._release(),
+                    threads=4)
 
 
 if __name__ == "__main__":
