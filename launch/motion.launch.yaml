@@ -31,6 +31,10 @@ launch:
     name: require_measured_posture
     default: "true"
     description: "activate only once /joint_states gave the measured posture (false: for a body without /joint_states)"
+- arg:
+    name: publish_robot_description
+    default: "false"
+    description: "also publish the URDF on /robot_description (true: for a robot whose driver does not, as dynamixel_node does not; false: sim_node or robot_state_publisher does)"
 - node:
     pkg: motion_graph
     exec: motion_node
@@ -43,4 +47,5 @@ launch:
     - {name: world_frame, value: $(var world_frame)}
     - {name: control_rate, value: $(var rate)}
     - {name: require_measured_posture, value: $(var require_measured_posture)}
+    - {name: publish_robot_description, value: $(var publish_robot_description)}
     - {name: autostart, value: true}

@@ -68,5 +68,6 @@ launch:
     - {name: behavior, value: $(var behavior)}
     - {name: urdf, value: $(find-pkg-share motion_graph)/urdf/servo_humanoid.urdf}
     - {name: part_map, value: $(find-pkg-share motion_graph)/config/part_maps/servo_humanoid.yaml}
+    - {name: publish_robot_description, value: "true"}  # dynamixel_node publishes none
     - {name: rate, value: $(var rate)}
     - {name: world_frame, value: $(var world_frame)}

@@ -227,7 +227,8 @@ def _start_ros_nodes(c: Checker, exes: dict[str, Path], work: Path) -> None:
     from rclpy.context import Context
 
     tag = f"install_check_{os.getpid()}"
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1",
+               PYTHONFAULTHANDLER="1")  # a crash on exit shows its stack in the log
     procs: dict[str, tuple[subprocess.Popen[bytes], Path]] = {}
     context = Context()
     rclpy.init(context=context, args=[])

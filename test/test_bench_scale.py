@@ -78,6 +78,8 @@ def test_tick_profile_writes_the_call_tree_and_splits_the_tick(tmp_path: Path) -
 
 
 def test_work_percentile_grows_with_the_characters() -> None:
-    one = scale.work_p99_s(1, duration_s=0.3)
-    four = scale.work_p99_s(4, duration_s=0.3)
-    assert 0.0 < one < four
+    # A preemption on a loaded host adds ~1 ms to any run's p99 whatever N: the least of three
+    # runs is the work's; sixteen characters do sixteen times a lone one's work per period.
+    one = min(scale.work_p99_s(1, duration_s=0.3) for _ in range(3))
+    sixteen = min(scale.work_p99_s(16, duration_s=0.3) for _ in range(3))
+    assert 0.0 < one < sixteen

@@ -331,6 +331,7 @@ def test_frame_inputs_kept_lookups_equal_fresh_ones(character, tmp_path) -> None
     engine = load_engine(path, robot, part_map)
     buf = FrameBuffer(conflict_window_s=0.3)
     kept = FrameInputs(buf, person_timeout_s=0.5)
+    kept.glitches = None  # the random poses leap; the glitch filter has its own tests
     kept.bind(engine)
     assert kept.reads("cup") and kept.reads("r_wrist_3") and kept.reads("head_x")
     assert not kept.reads("l_ankle_3") and not kept.reads("camera")
@@ -349,6 +350,7 @@ def test_frame_inputs_kept_lookups_equal_fresh_ones(character, tmp_path) -> None
         if step % 400 == 399:
             buf.clear()
         fresh = FrameInputs(buf, person_timeout_s=0.5)  # no lookups kept
+        fresh.glitches = None
         fresh.bind(engine)
         fresh_inputs = copy_inputs = engine.inputs
         kept.fill(copy_inputs, t)

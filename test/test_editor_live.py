@@ -168,7 +168,8 @@ def test_save_changes_the_running_motion_node(folder: Path, tmp_path: Path) -> N
     motion_log = tmp_path / "motion.log"
     motion = spawn_node("motion_node", motion_log, "-p", f"behavior:={folder / 'wave.yaml'}",
                         "-p", "control_rate:=50.0", "-p", "autostart:=true",
-                        "-p", "require_measured_posture:=false")  # no body here
+                        "-p", "require_measured_posture:=false",  # no body here
+                        "-p", "publish_robot_description:=true")  # nor a URDF publisher
     editor = subprocess.Popen(
         [sys.executable, "-m", "motion_graph.ros.editor_main", "--port", "0",
          "--behaviors-dir", str(folder), "--log-level", "warning"],
