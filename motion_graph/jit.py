@@ -12,6 +12,13 @@ is False and :func:`njit` returns the functions unchanged: the same code runs as
 Python, with the same results, much slower. :func:`as_python` gives that plain-Python form
 of a compiled kernel in a process where numba is enabled (to test the one against the other,
 or to run without compiling).
+
+Ahead of time: when the IK step was built for the current sources
+(:mod:`motion_graph.aot`, ``./dev setup`` builds it), a process loads that extension
+instead and never imports numba, which saves about 160 MB of memory and a second of
+start-up per process. :data:`MODE` says which one runs: ``"aot"``, ``"jit"`` or ``"numpy"``;
+``MOTION_GRAPH_KERNEL`` asks for one (``auto``, the default: ``aot`` when built, else
+``jit``; ``jit``; ``numpy``, like ``MOTION_GRAPH_JIT=0``).
 """
 
 from __future__ import annotations
@@ -21,28 +28,45 @@ import types
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
+from motion_graph import aot
+
 F = TypeVar("F", bound=Callable[..., Any])
 
-_numba: Any
-_register_jitable: Any
-try:
-    if os.environ.get("MOTION_GRAPH_JIT", "1").strip() == "0":
-        raise ImportError("disabled by MOTION_GRAPH_JIT=0")
-    import numba as _numba
-    from numba.extending import register_jitable as _register_jitable
-except ImportError:  # pragma: no cover - depends on the environment
-    _numba = None
-    _register_jitable = None
+KERNEL_ENV = "MOTION_GRAPH_KERNEL"
+KERNEL_CHOICES = ("auto", "aot", "jit", "numpy")
 
-#: Whether kernels are compiled (numba importable and not disabled).
-ENABLED: bool = _numba is not None
+_wanted = os.environ.get(KERNEL_ENV, "auto").strip().lower() or "auto"
+if _wanted not in KERNEL_CHOICES:
+    raise ImportError(f"{KERNEL_ENV}={_wanted!r}: expected one of {', '.join(KERNEL_CHOICES)}")
+if os.environ.get("MOTION_GRAPH_JIT", "1").strip() == "0":
+    _wanted = "numpy"
+
+#: The ahead-of-time build of the kernels (:mod:`motion_graph.aot`), when it runs.
+AHEAD: types.ModuleType | None = aot.load() if _wanted in ("auto", "aot") else None
+
+_numba: Any = None
+_register_jitable: Any = None
+if AHEAD is None and _wanted != "numpy":
+    try:
+        import numba as _numba
+        from numba.extending import register_jitable as _register_jitable
+    except ImportError:  # pragma: no cover - depends on the environment
+        _numba = None
+        _register_jitable = None
+
+#: Which compiled code runs: ``"aot"`` (the built extension), ``"jit"`` (numba), ``"numpy"``.
+MODE: str = "aot" if AHEAD is not None else "jit" if _numba is not None else "numpy"
+
+#: Whether kernels are compiled (ahead of time, or numba importable and not disabled).
+ENABLED: bool = MODE != "numpy"
 
 
 def njit(fn: F) -> F:
     """Compile ``fn`` with numba (nopython mode, cached, GIL released) when :data:`ENABLED`.
 
     Division by zero follows numpy (inf or NaN, no exception), as numpy scalars do when the
-    same function runs as plain Python. Without numba, ``fn`` is returned unchanged.
+    same function runs as plain Python. Without numba, ``fn`` is returned unchanged; so it
+    is when the kernels run ahead of time (:data:`AHEAD` then holds the compiled ones).
     """
     if _numba is None:
         return fn
@@ -54,7 +78,8 @@ def jitable(fn: F) -> F:
 
     For small float-level helpers that belong to a lower layer (the rotation maths of
     :mod:`motion_graph.geometry.swing_twist`): plain Python functions everywhere, compiled
-    into the kernels that call them. Without numba, ``fn`` is returned unchanged.
+    into the kernels that call them. Without numba (or ahead of time, where the kernels
+    that call them are compiled already), ``fn`` is returned unchanged.
     """
     if _register_jitable is None:
         return fn

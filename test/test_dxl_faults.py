@@ -28,7 +28,8 @@ from _dxl_helpers import (
     run,
 )
 
-from motion_graph.bodies.dynamixel import DynamixelBody
+from motion_graph.bodies.dynamixel import DynamixelBody, faults
+from motion_graph.bodies.dynamixel.chain import ServoChain
 from motion_graph.errors import BodyError
 from motion_graph.testing.dxl_emulator import DxlEmulator
 
@@ -177,6 +178,66 @@ def test_a_driver_stall_past_the_watchdog_is_reported_and_recovered(
     emu.settle()
     assert emu.servo(1).goal_position == round(2048 + 0.3 * TPR)
     assert body.diagnostics().watchdog_firings == 4  # no more firings
+
+
+def test_a_stall_in_the_middle_of_a_read_of_an_idle_body_is_reported_with_its_length(
+    emu: DxlEmulator, make_body: Callable[..., DynamixelBody], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    body = make_body(timeout_s=0.05)
+    body.enable()
+    for _ in range(20):
+        body.read()
+        time.sleep(0.005)
+    assert body.diagnostics().stale  # idle: the hold writes the goals every cycle
+    cycle_read = ServoChain.cycle_read
+
+    def stalled(self: ServoChain, now: float) -> None:
+        cycle_read(self, now)
+        time.sleep(0.35)  # descheduled right after the reply came: 350 ms > the 100 ms watchdog
+
+    monkeypatch.setattr(ServoChain, "cycle_read", stalled)
+    body.read()  # the stall, then the rest of this read (the hold writes the goals)
+    monkeypatch.undo()
+    body.read()
+    d = body.diagnostics()
+    assert d.warnings, d
+    first = d.warnings[0]
+    assert "bus watchdog (100 ms) fired on a (id 1), b (id 2), c (id 3), d (id 4)" in first
+    stall = re.search(r"after a (\d+) ms stall of this driver", first)
+    assert stall is not None and 340 <= int(stall[1]) < 3000, first
+    assert d.longest_stall_ms >= 340.0 and d.watchdog_firings == 4, d
+    for s in d.servos:
+        assert s.watchdog_error and re.search(r"fired after a \d+ ms stall", s.message), s
+    emu.settle()
+    with emu.lock:
+        assert not any(s.watchdog_error for s in emu.servos.values())
+        assert all(s.torque_enabled for s in emu.servos.values())
+
+
+def test_a_fired_watchdog_stays_until_a_report_has_shown_it(
+    emu: DxlEmulator, make_body: Callable[..., DynamixelBody], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A look that shows nobody (the node asking which servos have torque) must not use up
+    # the one report /diagnostics is owed, however long its period.
+    monkeypatch.setattr(faults, "EVENT_REPORT_S", 0.0)  # kept only until reported once
+    body = make_body(timeout_s=5.0)
+    body.enable()
+    for _ in range(10):
+        body.read()
+        body.send(np.full(4, 0.2), np.zeros(4))
+        time.sleep(0.005)
+    time.sleep(0.35)  # a stall past the 100 ms watchdog
+    body.read()
+    for _ in range(3):
+        d = body.diagnostics(report=False)
+        assert d.warnings and "bus watchdog (100 ms) fired" in d.warnings[0], d.warnings
+        assert all(s.watchdog_error for s in d.servos)
+    d = body.diagnostics()  # the report
+    assert d.warnings and "bus watchdog (100 ms) fired" in d.warnings[0], d.warnings
+    assert all(s.watchdog_error for s in d.servos)
+    d = body.diagnostics()
+    assert not d.warnings and not any(s.watchdog_error for s in d.servos), d
+    assert d.watchdog_firings == 4  # the count stays
 
 
 def test_the_factory_return_delay_time_is_set_at_connect(

@@ -258,6 +258,21 @@ def test_shipped_launch_files() -> None:
         assert f"'{name}':" in text
 
 
+def test_sim_launch_without_a_scripted_person() -> None:
+    """person:=none: no person_sim (a real tracker's people, or another launch's)."""
+    plan = load_plan("sim.launch.yaml", {"person": "none"})
+    assert [n.executable for n in plan.nodes] == ["sim_node", "motion_node"]
+
+
+def test_sim_launch_in_a_namespace() -> None:
+    """namespace:=c2: the character's two nodes in /c2 (their topics and services there)."""
+    plan = load_plan("sim.launch.yaml", {"namespace": "c2", "person": "none"})
+    assert [(n.executable, n.fqn) for n in plan.nodes] == [
+        ("sim_node", "/c2/sim_node"), ("motion_node", "/c2/motion_graph")]
+    assert [n.fqn for n in load_plan("sim.launch.yaml").nodes] == [
+        "/sim_node", "/person_sim", "/motion_graph"]
+
+
 # ---------------------------------------------------------------------------- running
 RUN = """\
 launch:
@@ -336,6 +351,32 @@ def test_run_autostart_then_sigint_stops_everything(tmp_path: Path) -> None:
     while time.monotonic() < deadline and not all(pid_gone(p) for p in pids):
         time.sleep(0.1)
     assert all(pid_gone(p) for p in pids), f"left behind: {pids}\n{text}"
+
+
+@pytest.mark.ros
+def test_launch_arguments_are_not_read_as_ros_remap_rules(tmp_path: Path) -> None:
+    """The lifecycle helper's rclpy.init must not parse the launcher's own name:=value."""
+    from _ros_helpers import stop
+
+    f = _write(tmp_path, "one.launch.yaml", """\
+launch:
+- arg: {name: body, default: mujoco}
+- node:
+    pkg: motion_graph
+    exec: sim_node
+    name: sim_node
+    param:
+    - {name: body, value: $(var body)}
+    - {name: autostart, value: true}
+""")
+    proc, log = _start_runner(tmp_path, f, "body:=kinematic")
+    try:
+        assert _wait_for(log, r"\[launch\] sim_node: active \(autostart\)", 30.0, proc), (
+            log.read_text())
+    finally:
+        stop(proc)
+    text = log.read_text()
+    assert "remap rule" not in text and "deprecated" not in text, text
 
 
 @pytest.mark.ros

@@ -1,6 +1,7 @@
 """The TF frames a behaviour reads as inputs, and what is checked about them.
 
-* the frames of the behaviour's ``frame`` nodes (:func:`behavior_frames`);
+* the frames of the behaviour's ``frame`` and ``object`` nodes, as bound now
+  (:func:`behavior_frames`);
 * the person parts it can use (:func:`behavior_person_parts`);
 * people: REP-155 frames ``<part>_<id>`` (:func:`split_person_frame`), left out when they or
   an ancestor have two parents (:func:`conflict_above`);
@@ -8,8 +9,6 @@
 """
 
 from __future__ import annotations
-
-import numpy as np
 
 from motion_graph.engine import MotionEngine
 from motion_graph.geometry import Pose
@@ -45,10 +44,13 @@ def split_person_frame(frame: str) -> tuple[str, str] | None:
 
 
 def behavior_frames(engine: MotionEngine) -> tuple[str, ...]:
-    """The TF frames the engine's ``frame`` nodes read."""
+    """The TF frames the engine's ``frame`` and ``object`` nodes read now (as bound).
+
+    A held object reads none.
+    """
     return tuple(sorted({
-        str(n.settings["frame"]) for n in engine.behavior.graph.nodes
-        if n.type == "frame" and "frame" in n.settings
+        b.source for b in engine.graph.bindings().values()
+        if b.type in ("frame", "object") and b.current == b.source
     }))
 
 
@@ -83,4 +85,4 @@ def conflict_above(buf: FrameBuffer, frame: str, conflicts: dict[str, tuple[str,
 
 def transform_pose(transform: StampedTransform) -> Pose:
     """A looked-up transform as a (writable) pose."""
-    return Pose(np.array(transform.p), np.array(transform.R))
+    return Pose(transform.p, transform.R)  # Pose copies them

@@ -48,6 +48,7 @@ import math
 
 import numpy as np
 
+from motion_graph import jit
 from motion_graph.geometry import FloatArray
 from motion_graph.geometry.swing_twist import quat_between
 from motion_graph.ik.ball_limits import (
@@ -297,6 +298,9 @@ def ik_step(
         frozen[j] = fz[j]
     return status
 
+
+if jit.AHEAD is not None:  # the same function, compiled ahead of time (motion_graph.aot)
+    ik_step = jit.AHEAD.ik_step
 
 _warm = False
 

@@ -18,7 +18,12 @@ from typing import TypeVar
 
 import rclpy
 import rclpy.exceptions
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import (
+    Executor,
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
 from rclpy.node import Node
 
 from motion_graph.errors import MotionGraphError
@@ -79,6 +84,7 @@ def run_node(
     *,
     stop: Callable[[N], None] | None = None,
     shutdown_signals: Collection[signal.Signals] = (),
+    threads: int = 1,
 ) -> int:
     """Create the node with ``factory``, spin it until shutdown, clean up; return the exit code.
 
@@ -96,6 +102,9 @@ def run_node(
         shutdown_signals: Signals that end the spin as SIGINT and SIGTERM (rclpy's) do,
             e.g. ``(signal.SIGHUP,)``; handled within a millisecond whatever the main
             thread waits in.
+        threads: Executor threads: 1, a ``SingleThreadedExecutor``; more, a
+            ``MultiThreadedExecutor`` (for a node whose services answer during its long
+            callbacks, see :mod:`motion_graph.ros.lifecycle_base`).
     """
     rclpy.init(args=None if args is None else list(args))
     made: list[N] = []
@@ -105,7 +114,8 @@ def run_node(
             stop(made[0])
 
     undo_signals = _end_spin_on(shutdown_signals, stop_now)
-    executor = SingleThreadedExecutor()
+    executor: Executor = (SingleThreadedExecutor() if threads <= 1
+                          else MultiThreadedExecutor(num_threads=threads))
     node: N | None = None
     code = 0
     try:

@@ -39,20 +39,25 @@ from typing import Any
 import rclpy
 import rclpy.exceptions
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import ROSClock
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.timer import Timer
 
+from motion_graph import jit
 from motion_graph.control import BehaviorController, FrameInputs
+from motion_graph.control.humans import TrackedHumans
 from motion_graph.control.jobs import StagedJobs
 from motion_graph.control.loop import ControlLoop, start_control_loop, stop_control_loop
 from motion_graph.control.posture import StartPosture
 from motion_graph.control.tick_stats import TickStats
 from motion_graph.errors import MotionGraphError
 from motion_graph.resources import character_files
-from motion_graph.ros.behavior_params import BehaviorParams, set_behavior_params
+from motion_graph.ros.agent_outputs import AgentOutputs
+from motion_graph.ros.behavior_params import BehaviorParams, apply_bindings, set_behavior_params
 from motion_graph.ros.entry import run_node
 from motion_graph.ros.hot_reload import HotReload
+from motion_graph.ros.hri_input import HriInput
 from motion_graph.ros.lifecycle_base import ReleasingLifecycleNode
 from motion_graph.ros.motion_diagnostics import (
     motion_diagnostics,
@@ -64,6 +69,8 @@ from motion_graph.ros.motion_inputs import MotionInputs
 from motion_graph.ros.motion_outputs import MotionOutputs
 from motion_graph.ros.motion_params import (
     AUX_MAX_DELAY_S,
+    BIND_PREFIX,
+    BINDINGS_PERIOD_S,
     COMMAND_TOPICS,
     DIAGNOSTICS_PERIOD_S,
     JOINT_STATES_TOPIC,
@@ -73,6 +80,7 @@ from motion_graph.ros.motion_params import (
     PARAMETERS,
     TARGET_TF_RATE_HZ,
     controller_settings,
+    glitch_settings,
     loop_scheduling,
 )
 from motion_graph.ros.params import declare, get_bool, get_float, get_str
@@ -88,6 +96,9 @@ class MotionNode(ReleasingLifecycleNode):
     """
 
     def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
+        # Undeclared names reach the set callbacks, which refuse them naming the valid ones
+        # (BehaviorParams): "bind.nope" is answered with the bindable nodes.
+        kwargs.setdefault("allow_undeclared_parameters", True)
         super().__init__(node_name, **kwargs)
         declare(self, PARAMETERS)
         self.add_on_set_parameters_callback(self._check_params)
@@ -100,6 +111,8 @@ class MotionNode(ReleasingLifecycleNode):
         self._inputs: FrameInputs | None = None
         self._out: MotionOutputs | None = None
         self._io: MotionInputs | None = None
+        self._agent: AgentOutputs | None = None
+        self._hri: HriInput | None = None
         self._diag_timer: Timer | None = None
         self._loop: ControlLoop | None = None
         self._params = BehaviorParams(self)
@@ -113,8 +126,11 @@ class MotionNode(ReleasingLifecycleNode):
             self._jobs.add(kind, 1.0 / rate_hz, partial(self._output_job, kind), catch_up_s=0.1)
         self._jobs.add("diagnostics", DIAGNOSTICS_PERIOD_S, self._diagnostics_job,
                        catch_up_s=DIAGNOSTICS_PERIOD_S)
+        self._jobs.add("bindings", BINDINGS_PERIOD_S, self._bindings_job,
+                       catch_up_s=BINDINGS_PERIOD_S)
         self._reload = HotReload(self, self._lock, self._params, self._now_s,
                                  lambda: self._loop is not None)
+        self._answer_during_transitions()
         if get_bool(self, "autostart"):
             self._schedule_autostart()
 
@@ -135,6 +151,8 @@ class MotionNode(ReleasingLifecycleNode):
                 self._reload.apply()
             elif p.name.startswith(PARAM_PREFIX):
                 self.get_logger().info(f"{p.name} = {p.value}")
+            elif p.name.startswith(BIND_PREFIX) or p.name == "chosen_person":
+                self._agent_change(p)
             elif p.name == "publish_tf_targets":
                 self._publish_targets = bool(p.value)
             elif control is None or inputs is None:
@@ -145,13 +163,33 @@ class MotionNode(ReleasingLifecycleNode):
                     self._out.world_frame = str(p.value)
             elif p.name == "person_timeout_s":
                 inputs.person_timeout_s = float(p.value)
+            elif p.name in ("person_max_speed_mps", "person_glitch_reset_s"):
+                if inputs.glitches is not None:
+                    inputs.glitches.settings = glitch_settings(self)
             elif p.name in ("joint_states_timeout_s", "require_measured_posture"):
                 control.settings = replace(control.settings,
                                            hold_after_s=controller_settings(self).hold_after_s)
 
+    def _agent_change(self, p: Parameter[Any]) -> None:
+        """A ``bind.*`` or ``chosen_person`` set (checked already): apply it, tell the agent."""
+        with self._lock:
+            control = self._control
+            if control is None:
+                return
+            if p.name == "chosen_person":
+                control.choose_person(str(p.value) or None)
+                changes = [f"chosen_person = {p.value!r}"]
+            else:
+                changes = apply_bindings(control, [p])
+            if self._agent is not None:
+                self._agent.publish_bindings(control.engine)
+        for line in changes:
+            self.get_logger().info(line)
+
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Load robot, part map and behaviour; create publishers and subscriptions."""
+        started = time.monotonic()
         if (failed := self._configure_step(self._load, (MotionGraphError, OSError))) is not None:
             return failed
         control = self._control
@@ -166,33 +204,49 @@ class MotionNode(ReleasingLifecycleNode):
         self._create_handles(control)
         fmt = get_str(self, "command_topic_format")
         self.get_logger().info(
-            f"configured: behaviour {control.engine.behavior.name!r} "
-            f"({control.engine.behavior.source}), {len(control.joint_names)} joints, "
-            f"frames {list(self._inputs.frame_names)}, commands as {fmt} on "
-            f"{COMMAND_TOPICS[fmt]}")
+            f"configured in {time.monotonic() - started:.2f} s: behaviour "
+            f"{control.engine.behavior.name!r} ({control.engine.behavior.source}), "
+            f"{len(control.joint_names)} joints, frames {list(self._inputs.frame_names)}, "
+            f"commands as {fmt} on {self.resolve_topic_name(COMMAND_TOPICS[fmt])} "
+            f"(compiled IK: {jit.MODE})")
         return TransitionCallbackReturn.SUCCESS
 
     def _load(self) -> None:
+        """Read the files and build the controller (off the executor: seconds on a busy host)."""
         files = character_files(get_str(self, "character"))
         urdf = Path(get_str(self, "urdf") or files.urdf)
-        self._urdf_xml = urdf.read_text(encoding="utf-8")
-        self._inputs = FrameInputs(FrameBuffer(cache_time_s=10.0), get_str(self, "world_frame"),
-                                   get_float(self, "person_timeout_s"))
-        control = BehaviorController.from_files(
-            get_str(self, "behavior"), urdf, get_str(self, "part_map") or files.part_map,
-            inputs=self._inputs, settings=controller_settings(self), log=self.get_logger())
+        behavior, part_map = get_str(self, "behavior"), get_str(self, "part_map") or files.part_map
+        inputs = FrameInputs(FrameBuffer(cache_time_s=10.0), get_str(self, "world_frame"),
+                             get_float(self, "person_timeout_s"))
+        inputs.humans = TrackedHumans()
+        if inputs.glitches is not None:
+            inputs.glitches.settings = glitch_settings(self)
+        settings, log = controller_settings(self), self.get_logger()
+
+        def load() -> tuple[str, BehaviorController]:
+            return urdf.read_text(encoding="utf-8"), BehaviorController.from_files(
+                behavior, urdf, part_map, inputs=inputs, settings=settings, log=log)
+
+        self._urdf_xml, control = self._off_executor(load, "configure")
+        self._inputs = inputs
         control.add_transition_listener(self._on_transition)
         control.on_restart = self._on_restart
+        control.choose_person(get_str(self, "chosen_person") or None)
         self._control = self._reload.control = control
         self._publish_targets = get_bool(self, "publish_tf_targets")
 
     def _create_handles(self, control: BehaviorController) -> None:
         assert self._inputs is not None
-        self._io = MotionInputs(self, self._inputs.buffer, control, self._on_event)
+        self._io = MotionInputs(self, self._inputs, control, self._on_event)
         self._out = MotionOutputs(self, get_str(self, "command_topic_format"),
-                                  control.robot.layout, get_str(self, "world_frame"))
+                                  control.robot.layout, get_str(self, "world_frame"),
+                                  get_bool(self, "publish_robot_description"))
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._diagnostics_timer)
         self._out.publish_description(self._urdf_xml)
+        self._agent = AgentOutputs(self)
+        self._agent.publish_bindings(control.engine)
+        assert self._inputs.humans is not None
+        self._hri = HriInput(self, self._inputs.humans, self._lock)
 
     def _activation_retry(self) -> str | None:
         """Autostart retries activation while no posture was measured (see the base)."""
@@ -225,12 +279,14 @@ class MotionNode(ReleasingLifecycleNode):
         self._start_loop(settings.period_s)
         self.get_logger().info(
             f"active: {1.0 / settings.period_s:g} Hz ({self._scheduling}), starting from the "
-            f"{posture.describe(JOINT_STATES_TOPIC)}, state {control.engine.state!r}")
+            f"{posture.describe(self.resolve_topic_name(JOINT_STATES_TOPIC))}, "
+            f"state {control.engine.state!r}")
         return super().on_activate(state)
 
     def _start_loop(self, period_s: float) -> None:
         """Start the control thread (see :mod:`motion_graph.control.loop`)."""
         self._jobs.clear()  # unfinished outputs of an earlier activation
+        self._jobs.reserve_s = 0.5 * period_s  # optional stages only in the lighter ticks
         self._jobs.schedule_from(time.monotonic() + DIAGNOSTICS_PERIOD_S, "diagnostics")
         self._loop, middleware_threads, warnings = start_control_loop(
             period_s, self._tick, loop_scheduling(self), on_error=self._on_loop_error,
@@ -275,10 +331,10 @@ class MotionNode(ReleasingLifecycleNode):
         self._stop_loop()
         if self._diag_timer is not None:
             self.destroy_timer(self._diag_timer)
-        for handles in (self._out, self._io):
+        for handles in (self._out, self._io, self._agent, self._hri):
             if handles is not None:
                 handles.destroy()
-        self._diag_timer = self._out = self._io = None
+        self._diag_timer = self._out = self._io = self._agent = self._hri = None
         self._params.undeclare()
         self._control = self._inputs = self._reload.control = None
 
@@ -299,7 +355,15 @@ class MotionNode(ReleasingLifecycleNode):
             self._report("TF drain", exc)
 
     def _now_s(self) -> float:
-        return float(self.get_clock().now().nanoseconds) * 1e-9
+        """The node's ROS time [s].
+
+        Simulated (``/clock``) with ``use_sim_time``, else the wall clock: what
+        ``Clock.now()`` reads then, without making a ``Time`` object.
+        """
+        clock = self.get_clock()
+        if isinstance(clock, ROSClock) and not clock.ros_time_is_active:
+            return time.time_ns() * 1e-9
+        return float(clock.now().nanoseconds) * 1e-9
 
     def _time_left_s(self) -> float | None:
         loop = self._loop
@@ -313,6 +377,9 @@ class MotionNode(ReleasingLifecycleNode):
         thread (normal priority) they would hold the lock and the GIL that the tick needs,
         and a busy machine can preempt that thread for tens of ms while it holds them.
         """
+        loop = self._loop
+        if loop is not None:
+            self._stats.add_lateness(loop.lateness_s * 1e6)
         with self._lock:
             self._tick_locked(missed)
             self._jobs.run("diagnostics", time.monotonic())
@@ -340,16 +407,20 @@ class MotionNode(ReleasingLifecycleNode):
         # deadline allows (forced once a stage waited AUX_MAX_DELAY_S).
         self._jobs.run("targets", now, enabled=self._publish_targets)
         self._jobs.run("markers", now)
+        self._jobs.run("bindings", now)
         self._stats.add((time.perf_counter() - t0) * 1e6, missed)
 
     def _on_transition(self, t_s: float, before: str, after: str) -> None:
         self.get_logger().info(f"state {before} -> {after}")
+        control, agent = self._control, self._agent
+        if control is not None and agent is not None:
+            agent.publish_emitted(control.engine, after)
 
     def _on_restart(self, posture: StartPosture) -> None:
         """The controller (re)started its engine: the state and the schedule start again."""
         control, out = self._control, self._out
         if control is not None and out is not None:
-            self._jobs.schedule_from(control.engine.t_s, "targets", "markers")
+            self._jobs.schedule_from(control.engine.t_s, "targets", "markers", "bindings")
             out.publish_state(control.engine.state, force=True)
 
     # ------------------------------------------------------------------ outputs
@@ -359,6 +430,13 @@ class MotionNode(ReleasingLifecycleNode):
         if control is not None and out is not None:
             job = out.targets_job if kind == "targets" else out.markers_job
             yield from job(control.engine, control.last_tick_s)
+
+    def _bindings_job(self) -> Iterator[None]:
+        """Republish ``~/bindings`` when it changed (the tick holds the lock)."""
+        control, agent = self._control, self._agent
+        if control is not None and agent is not None:
+            agent.publish_bindings(control.engine)
+        yield
 
     def _diagnostics_timer(self) -> None:
         """Diagnostics while no control thread runs (it publishes them while active)."""
@@ -383,13 +461,16 @@ class MotionNode(ReleasingLifecycleNode):
         lifecycle = str(self._state_machine.current_state[1])
         values.update(status_values(lifecycle, control, self._io, self._scheduling))
         out.diagnostics.publish(motion_diagnostics(
-            self.get_name(), lifecycle, control, values, self._stats.errors_total,
+            self.get_fully_qualified_name().lstrip("/"),  # c1/motion_graph in namespace c1
+            lifecycle, control, values, self._stats.errors_total,
             self.get_clock().now().to_msg()))
 
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of the ``motion_node`` executable."""
-    return run_node("motion_node", MotionNode, args, release=lambda n: n._release())
+    # Threads: one for a transition, the others answer the lifecycle services meanwhile.
+    return run_node("motion_node", MotionNode, args, release=lambda n: n._release(),
+                    threads=4)
 
 
 if __name__ == "__main__":

@@ -201,12 +201,11 @@ class DynamixelBody:
                 return
             self._holds.stale = False
             ready = st.online & st.read_ok & ~np.isnan(st.goal)
-            wd, mono = self._watchdog, time.monotonic()
-            unfed = wd.unfed_s(mono)
-            starved = wd.starved(unfed) & ready
+            wd = self._watchdog
+            starved = wd.starved(wd.unfed_s(time.monotonic())) & ready
             if starved.any():  # their watchdog may have fired and would refuse goals unheard
                 try:
-                    wd.check_starved(now, starved, unfed, wd.gap_s(mono))
+                    wd.check_starved(now, starved)
                 except PortLostError:
                     self._port_lost(now)
                     return
@@ -241,16 +240,15 @@ class DynamixelBody:
                     self._maybe_reconnect(now)
                     self._t_extra.add(monotonic_ms() - t0)
                 if self._bus.is_open:
-                    mono = time.monotonic()
-                    gap = self._watchdog.note_gap(mono)
-                    unfed = self._watchdog.unfed_s(mono)
-                    starved = self._watchdog.starved(unfed)
                     t0 = monotonic_ms()
                     self._chain.cycle_read(now)
                     t1 = monotonic_ms()
                     self._t_read.add(t1 - t0)
+                    # After the read, before any goal (holds): a stall anywhere until now.
+                    wd = self._watchdog
+                    starved = wd.starved(wd.unfed_s(time.monotonic()))
                     if self._enabled and starved.any():
-                        self._watchdog.check_starved(now, starved, unfed, gap)
+                        wd.check_starved(now, starved)
                     self._slow_work(now)
                     self._t_extra.add(monotonic_ms() - t1)
             except PortLostError:
@@ -411,12 +409,20 @@ class DynamixelBody:
                 raise BodyError(f"cannot reboot {s.joint.name}: {exc}") from exc
 
     # ------------------------------------------------------------------ inspection
-    def diagnostics(self) -> BusDiagnostics:
-        """Structured status of the bus and of each servo."""
+    def diagnostics(self, *, report: bool = True) -> BusDiagnostics:
+        """Structured status of the bus and of each servo.
+
+        Args:
+            report: Whether this snapshot is shown to someone (published on /diagnostics,
+                logged): a fault it returns then counts as reported, and goes once it has
+                been for :data:`~.faults.EVENT_REPORT_S`. False for a look that shows
+                nobody (e.g. which servos still have torque), so the faults stay until a
+                report has shown them.
+        """
         with self._lock:
             now, mono = self._clock(), time.monotonic()
             servos = tuple(
-                servo_status(s, self._bus.counter(s.id), now, mono) for s in self._servos
+                servo_status(s, self._bus.counter(s.id), now, mono, report) for s in self._servos
             )
             totals = [self._bus.counter(s.id) for s in self._servos]
             return BusDiagnostics(
@@ -434,7 +440,7 @@ class DynamixelBody:
                 stale_holds=self._holds.stale_holds,
                 latency_timer_ms=self._cfg.bus.latency_timer_ms,
                 usb_latency_timer_ms=self._usb_latency,
-                warnings=(*self._faults.current(), *self._warnings, *self._extra_warnings),
+                warnings=(*self._faults.current(report), *self._warnings, *self._extra_warnings),
                 last_error=self._bus.last_error,
                 timing=self.timing(),
                 servos=servos,
