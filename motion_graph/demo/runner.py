@@ -179,6 +179,8 @@ def run_behavior(
     log = _empty_log(spec.name, type(body).__name__, rate_hz, n, parts, robot, spec)
     log.people = {p.person_id: {k: np.full((n, 3), np.nan) for k in PERSON_LOG_PARTS}
                   for p in cast}
+    names = part_map.part_names
+    rows = [names.index(p) for p in parts]  # the logged parts' rows in the IK's part poses
     if on_transition is not None:
         controller.add_transition_listener(on_transition)
     controller.add_transition_listener(lambda t, a, b: log.transitions.append((t, a, b)))
@@ -211,7 +213,7 @@ def run_behavior(
         body.advance(dt)
         reading = body.read()
         controller.measure(reading.q, t)
-        _record(log, engine, i, t, q_cmd, reading.q, scripted.seen)
+        _record(log, engine, i, t, q_cmd, reading.q, scripted.seen, rows)
         for pid, seen in scripted.seen_by_id.items():
             for k, arr in log.people[pid].items():
                 if k in seen:
@@ -315,19 +317,21 @@ def _record(
     q_cmd: FloatArray,
     q_meas: FloatArray,
     seen: dict[str, Pose],
+    rows: Sequence[int],
 ) -> None:
     log.t[i] = t
     log.states[i] = engine.state
     log.q_cmd[i] = q_cmd
     log.q_meas[i] = q_meas
-    measured = engine.ik.part_poses(q_meas)
-    for p in log.parts:
+    # the parts' frames at the measured posture (into the IK's own buffers, no copies)
+    positions, _ = engine.ik.part_pose_arrays(q_meas)
+    for p, row in zip(log.parts, rows, strict=True):
         st = engine.parts[p]
         log.desired[p][i] = st.desired_p
         if st.command is not None:
             log.target[p][i] = st.target_p
         log.target_valid[p][i] = st.target_valid
-        log.measured[p][i] = measured[p][0]
+        log.measured[p][i] = positions[row]
     for k in PERSON_LOG_PARTS:
         if k in seen:
             log.person[k][i] = seen[k].p

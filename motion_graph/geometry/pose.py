@@ -39,6 +39,18 @@ class Pose:
             raise GeometryError(f"Pose.R must have shape (3, 3), got {self.R.shape}")
 
     @classmethod
+    def wrap(cls, p: FloatArray, R: FloatArray) -> Pose:
+        """A pose holding ``p`` and ``R`` themselves: neither checked nor copied.
+
+        For per-tick code that has just made them (float64, shapes (3,) and (3, 3)); the
+        constructor's checks and copies cost more than the arithmetic there.
+        """
+        pose = cls.__new__(cls)
+        pose.p = p
+        pose.R = R
+        return pose
+
+    @classmethod
     def identity(cls) -> Pose:
         """Return the identity pose (origin, no rotation)."""
         return cls(np.zeros(3), np.eye(3))

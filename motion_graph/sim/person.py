@@ -10,6 +10,7 @@ All positions are in the world frame [m] (REP-103: x forward from the character,
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import math
 from collections.abc import Callable, Sequence
@@ -18,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from motion_graph.errors import MotionGraphError
-from motion_graph.geometry import Pose, yaw_matrix
+from motion_graph.geometry import Pose
 
 BODY_HEIGHT_M = 1.10
 """Height of the ``body`` frame (chest) above the floor [m]."""
@@ -27,6 +28,11 @@ HEAD_HEIGHT_M = 1.62
 SHOULDER_HEIGHT_M = 1.40
 SHOULDER_HALF_WIDTH_M = 0.19
 HANGING_WRIST_HEIGHT_M = 0.80
+PART_NAMES = (
+    "body", "head", "gaze", "r_shoulder", "l_shoulder", "r_wrist", "r_elbow", "l_wrist",
+    "l_elbow",
+)  # fmt: skip
+"""The parts :meth:`ScriptedPerson.parts` gives (REP-155 names), in its order."""
 
 
 @dataclass(frozen=True)
@@ -71,10 +77,10 @@ class ScriptedPerson:
                 )
         self.keyframes = tuple(keyframes)
         self.person_id = person_id
-        self._times = np.array(times)
+        self._times = [float(t) for t in times]
 
     def _segment(self, t_s: float) -> tuple[PersonKeyframe, PersonKeyframe, float]:
-        i = int(np.searchsorted(self._times, t_s, side="right")) - 1
+        i = bisect.bisect_right(self._times, t_s) - 1
         if i < 0:
             k = self.keyframes[0]
             return k, k, 0.0
@@ -90,46 +96,57 @@ class ScriptedPerson:
         return a.present if t_s >= self.keyframes[0].t_s else False
 
     def parts(self, t_s: float) -> dict[str, Pose]:
-        """Return the visible body parts at ``t_s`` as world poses (empty when not present)."""
-        if not self.present(t_s):
-            return {}
+        """Return the visible body parts at ``t_s`` as world poses (empty when not present).
+
+        Computed on Python floats, into one array of positions and one of rotations (every
+        pose its own rows of them): the simulated person runs every control tick of the
+        headless loop, where a numpy call per vector cost more than the rest of it.
+        """
         a, b, s = self._segment(t_s)
+        if not (a.present and t_s >= self._times[0]):  # self.present(t_s)
+            return {}
         x = a.xy[0] + s * (b.xy[0] - a.xy[0])
         y = a.xy[1] + s * (b.xy[1] - a.xy[1])
         yaw = a.yaw + s * (b.yaw - a.yaw)
-        R = yaw_matrix(yaw)
-        fwd = R[:, 0]
-        left = R[:, 1]
-        base = np.array([x, y, 0.0])
-        out: dict[str, Pose] = {
-            "body": Pose(base + np.array([0.0, 0.0, BODY_HEIGHT_M]), R.copy()),
-            "head": Pose(base + np.array([0.0, 0.0, HEAD_HEIGHT_M]), R.copy()),
-            "gaze": Pose(base + np.array([0.0, 0.0, HEAD_HEIGHT_M]) + 0.1 * fwd, R.copy()),
+        c, sn = math.cos(yaw), math.sin(yaw)  # fwd = (c, sn, 0), left = (-sn, c, 0)
+        hw = SHOULDER_HALF_WIDTH_M
+        r_sh = (x - hw * -sn, y - hw * c, SHOULDER_HEIGHT_M)
+        l_sh = (x + hw * -sn, y + hw * c, SHOULDER_HEIGHT_M)
+        wa, wb = self._wrist(a), self._wrist(b)
+        r_wr = tuple(wa[i] + s * (wb[i] - wa[i]) for i in range(3))
+        hx, hy, hz = 0.05 * c, 0.05 * sn, HANGING_WRIST_HEIGHT_M - SHOULDER_HEIGHT_M
+        l_wr = (l_sh[0] + hx, l_sh[1] + hy, l_sh[2] + hz)
+        rows = (
+            (x, y, BODY_HEIGHT_M),
+            (x, y, HEAD_HEIGHT_M),
+            (x + 0.1 * c, y + 0.1 * sn, HEAD_HEIGHT_M),
+            r_sh,
+            l_sh,
+            r_wr,
+            (0.5 * (r_sh[0] + r_wr[0]) - 0.05 * c, 0.5 * (r_sh[1] + r_wr[1]) - 0.05 * sn,
+             0.5 * (r_sh[2] + r_wr[2])),
+            l_wr,
+            (0.5 * (l_sh[0] + l_wr[0]), 0.5 * (l_sh[1] + l_wr[1]), 0.5 * (l_sh[2] + l_wr[2])),
+        )  # fmt: skip
+        positions = np.array(rows)
+        rotations = np.empty((len(rows), 3, 3))
+        rotations[:] = ((c, -sn, 0.0), (sn, c, 0.0), (0.0, 0.0, 1.0))
+        return {
+            name: Pose.wrap(positions[i], rotations[i]) for i, name in enumerate(PART_NAMES)
         }
-        r_sh = base + np.array([0.0, 0.0, SHOULDER_HEIGHT_M]) - SHOULDER_HALF_WIDTH_M * left
-        l_sh = base + np.array([0.0, 0.0, SHOULDER_HEIGHT_M]) + SHOULDER_HALF_WIDTH_M * left
-        out["r_shoulder"] = Pose(r_sh, R.copy())
-        out["l_shoulder"] = Pose(l_sh, R.copy())
-        wa = self._wrist(a)
-        r_wr = wa + s * (self._wrist(b) - wa)
-        out["r_wrist"] = Pose(r_wr, R.copy())
-        out["r_elbow"] = Pose(0.5 * (r_sh + r_wr) - 0.05 * fwd, R.copy())
-        l_wr = l_sh + self._hang(fwd)
-        out["l_wrist"] = Pose(l_wr, R.copy())
-        out["l_elbow"] = Pose(0.5 * (l_sh + l_wr), R.copy())
-        return out
 
     @staticmethod
-    def _hang(fwd: np.ndarray) -> np.ndarray:
-        return np.array([0.0, 0.0, HANGING_WRIST_HEIGHT_M - SHOULDER_HEIGHT_M]) + 0.05 * fwd
-
-    def _wrist(self, k: PersonKeyframe) -> np.ndarray:
-        """The right wrist of keyframe ``k``: given, or hanging beside the body."""
+    def _wrist(k: PersonKeyframe) -> tuple[float, float, float]:
+        """The right wrist of keyframe ``k`` [m]: given, or hanging beside the body."""
         if k.r_wrist is not None:
-            return np.array(k.r_wrist, dtype=float)
-        R = yaw_matrix(k.yaw)
-        r_sh = np.array([k.xy[0], k.xy[1], SHOULDER_HEIGHT_M]) - SHOULDER_HALF_WIDTH_M * R[:, 1]
-        return np.asarray(r_sh + self._hang(R[:, 0]))
+            return (float(k.r_wrist[0]), float(k.r_wrist[1]), float(k.r_wrist[2]))
+        c, s = math.cos(k.yaw), math.sin(k.yaw)
+        hw = SHOULDER_HALF_WIDTH_M
+        return (
+            k.xy[0] - hw * -s + 0.05 * c,
+            k.xy[1] - hw * c + 0.05 * s,
+            SHOULDER_HEIGHT_M + (HANGING_WRIST_HEIGHT_M - SHOULDER_HEIGHT_M),
+        )
 
     def velocity(self, part: str, t_s: float, dt_s: float = 1e-3) -> np.ndarray:
         """Finite-difference velocity [m/s] of a part at ``t_s`` (zeros when not visible)."""
