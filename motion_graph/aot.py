@@ -7,13 +7,19 @@ compiled once by numba's ahead-of-time compiler (``numba.pycc``) into an ordinar
 extension module, loads in a millisecond and adds well under a megabyte: no numba, no
 LLVM in the process.
 
-* :mod:`motion_graph.ik.aot_build` compiles it (``python -m motion_graph.ik.aot_build``;
+* :mod:`motion_graph.aot_build` compiles it (``python -m motion_graph.aot_build``;
   ``./dev setup`` does it, about a minute on 2 cores). It runs numba, so it runs in a
   process of its own.
 * :func:`load` (standard library only, so :mod:`motion_graph.jit` can ask before it decides
   whether to import numba) returns the built module when it was built from the current sources (the
   file name holds a hash of the kernel's source files, numba's and Python's versions), else
   None: :mod:`motion_graph.jit` then falls back to numba's just-in-time compiler.
+
+The solver's quaternion normalisation (:func:`motion_graph.ik.manifold.unit_balls`) and the
+MuJoCo body's kernels (:mod:`motion_graph.bodies.ball_pd`, the ball joints' PD on SO(3) at
+every physics step, and :mod:`motion_graph.bodies.pd_targets`) are exported by the same
+module: a process that loads the build does not import numba, so without them they would
+run as plain Python (the ball PD: tens of microseconds a physics step).
 
 The exported function is a thin wrapper that calls the numba dispatcher of ``ik_step``, so
 the step itself is compiled with the dispatcher's own options (numpy's error model) and
@@ -39,18 +45,24 @@ MODULE = "motion_graph_ik_step_aot"
 _PACKAGE = Path(__file__).resolve().parent
 _IK = _PACKAGE / "ik"
 
+BODY_KERNELS = ("ball_pd", "pd_targets")
+"""The MuJoCo body's kernel modules (:mod:`motion_graph.bodies`), built beside the step."""
+
 
 def sources() -> list[Path]:
     """The files the compiled kernels may be made from (a change makes a new build necessary).
 
-    Every module of ``motion_graph/ik`` (the builder's too), the rotation helpers the
-    kernels compile in (``geometry/swing_twist.py``), ``jit.py`` and this module.
+    Every module of ``motion_graph/ik``, the rotation helpers the kernels compile in
+    (``geometry/swing_twist.py``), the MuJoCo body's kernels, ``jit.py``, this module and
+    the builder.
     """
     return [
         *sorted(_IK.glob("*.py")),
         _PACKAGE / "geometry" / "swing_twist.py",
+        *(_PACKAGE / "bodies" / f"{name}.py" for name in BODY_KERNELS),
         _PACKAGE / "jit.py",
         Path(__file__).resolve(),
+        _PACKAGE / "aot_build.py",
     ]
 
 
@@ -61,6 +73,15 @@ SIGNATURE = ("i8(f8[:], f8[:,:,:], f8[:,:], f8[:,:], f8[:,:], f8[:,:], f8[:,:], 
 order). Any memory layout: an extension's argument check tests the types and dimensions but
 not the layout, and code compiled for contiguous arrays would read a strided one wrongly;
 strided access costs the step about a microsecond."""
+
+UNIT_BALLS_SIGNATURE = "f8[:](f8[:], i8[:,:])"
+"""Argument types of :func:`motion_graph.ik.manifold.unit_balls` (the solver calls it)."""
+
+BALL_PD_SIGNATURE = "void(f8[:], f8[:], f8[:], i8[:,:], f8[:,:], f8[:,:], f8[:,:], f8[:,:], f8[:])"
+"""Argument types of :func:`motion_graph.bodies.ball_pd.ball_pd`."""
+
+HINGE_TARGETS_SIGNATURE = "b1(f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], i8[:])"
+"""Argument types of :func:`motion_graph.bodies.pd_targets.hinge_targets`."""
 
 
 def _numba_version() -> bytes:

@@ -52,6 +52,8 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "ik": ("errors", "geometry", "aot", "jit", "robot"),
     "bodies": ("errors", "geometry", "jit", "config_yaml", "resources", "robot"),
     "sim": ("errors", "geometry"),
+    # the ahead-of-time build of the IK's and the MuJoCo body's kernels (run by ./dev setup)
+    "aot_build": ("aot", "jit", "ik", "bodies"),
     "engine": (
         "errors", "geometry", "spec", "graph", "machine", "trajectory", "robot", "ik", "bodies",
     ),

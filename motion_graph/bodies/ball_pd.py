@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from motion_graph import jit
 from motion_graph.geometry import FloatArray
 from motion_graph.geometry.swing_twist import quat_between
 from motion_graph.jit import njit
@@ -80,3 +81,15 @@ def ball_pd(
             lim = limit[b, i]
             tau = min(max(tau, -lim), lim)
             ctrl[u + i] = tau + kd * w - g
+
+
+if jit.AHEAD is not None:  # compiled ahead of time (motion_graph.aot), no numba in the process
+    ball_pd = jit.AHEAD.ball_pd
+
+
+def warm_up() -> None:
+    """Compile (or load from the disk cache) :func:`ball_pd` now (``./dev setup``)."""
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    ball_pd(q, np.zeros(3), np.zeros(3), np.zeros((1, 3), dtype=np.int64),
+            np.array([[0.0, 0.0, 0.0, 1.0]]), np.zeros((1, 3)), np.ones((1, 2)),
+            np.ones((1, 3)), np.zeros(3))  # fmt: skip

@@ -27,6 +27,7 @@ instead of silently resetting, which is what MuJoCo itself would do.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -35,10 +36,13 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from motion_graph.bodies import ball_pd as _ball_pd
+from motion_graph.bodies import pd_targets as _pd_targets
 from motion_graph.bodies.ball_pd import ball_pd
 from motion_graph.bodies.base import JointReading
 from motion_graph.bodies.mujoco_config import MujocoBodyConfig, load_mujoco_config
 from motion_graph.bodies.mujoco_model import MujocoCharacter, build_mujoco_model
+from motion_graph.bodies.pd_targets import hinge_targets
 from motion_graph.errors import BodyError, FrameNotFoundError, JointNotFoundError
 from motion_graph.geometry import FloatArray
 from motion_graph.resources import (
@@ -170,12 +174,20 @@ class MujocoBody:
         self.realtime_factor = float(realtime_factor)
         self._q_target = np.zeros(nq)
         self._dq_target = np.zeros(nv)
+        d = self.data
+        # Live views of mjData (their memory stays while the data lives): no wrapper per call
+        self._qpos, self._qvel, self._ctrl = d.qpos, d.qvel, d.ctrl
+        self._warning_stats = tuple(d.warning[w] for w in _BAD_STATE_WARNINGS)
         self._warnings = self._warning_counts()
+        self._warning_total = sum(self._warnings)
         self._pace_wall0: float | None = None
         self._pace_sim0 = 0.0
         neutral = np.zeros(nq)
         for a, _ in self._ball_q:
             neutral[a + 3] = 1.0
+        # The kernel the steps call, compiled (or loaded from numba's cache) now, not in the
+        # first physics step
+        (_ball_pd if self._ball_q else _pd_targets).warm_up()
         self.reset(np.clip(neutral, self.lower, self.upper))
 
     @classmethod
@@ -270,9 +282,18 @@ class MujocoBody:
         joint into its limit. A ball joint's target quaternion is normalised (its limits
         are the IK's).
         """
+        qt, dqt = self._q_target, self._dq_target
+        if not self._ball_q:  # hinges only: one compiled call (pd_targets)
+            q = np.asarray(q_target, dtype=np.float64)
+            dq = np.asarray(dq_target, dtype=np.float64)
+            if q.shape != qt.shape or dq.shape != dqt.shape or not hinge_targets(
+                q, dq, self.lower, self.upper, self.kp, self.kd, qt, dqt, self._ctrl, self._aid
+            ):
+                self._checked(q_target, "q_target")  # raises, saying what is wrong
+                self._checked(dq_target, "dq_target", velocity=True)
+            return
         q = self._checked(q_target, "q_target")
         dq = self._checked(dq_target, "dq_target", velocity=True)
-        qt, dqt = self._q_target, self._dq_target
         np.clip(q, self.lower, self.upper, out=qt)
         dqt[:] = dq
         if self._ball_q:
@@ -289,8 +310,8 @@ class MujocoBody:
 
     def read(self) -> JointReading:
         """Return the simulated posture, velocities and simulated time [s]."""
-        d = self.data
-        return JointReading(q=d.qpos[self._qidx], dq=d.qvel[self._vidx], t_s=float(d.time))
+        return JointReading(q=self._qpos[self._qidx], dq=self._qvel[self._vidx],
+                            t_s=float(self.data.time))
 
     def advance(self, dt_s: float) -> None:
         """Simulate ``dt_s`` [s]: ``round(dt_s / timestep)`` physics steps, targets held.
@@ -298,7 +319,7 @@ class MujocoBody:
         Raises:
             BodyError: ``dt_s`` is negative or not finite, or the simulation went unstable.
         """
-        if not (np.isfinite(dt_s) and dt_s >= 0.0):
+        if not (math.isfinite(dt_s) and dt_s >= 0.0):
             raise BodyError(f"advance needs a finite dt_s >= 0, got {dt_s}")
         n = round(dt_s / self.timestep_s)
         if n > 0:
@@ -314,6 +335,8 @@ class MujocoBody:
         """Free the simulation (the object cannot be used afterwards)."""
         self.data = None
         self.model = None
+        self._qpos = self._qvel = self._ctrl = np.zeros(0)
+        self._warning_stats = ()
 
     # ------------------------------------------------------------------ extras
     @property
@@ -395,14 +418,23 @@ class MujocoBody:
         return a
 
     def _warning_counts(self) -> tuple[int, ...]:
-        return tuple(int(self.data.warning[w].number) for w in _BAD_STATE_WARNINGS)
+        return tuple(int(w.number) for w in self._warning_stats)
 
     def _check_stable(self) -> None:
+        """Raise when MuJoCo flagged a bad state since the last check.
+
+        MuJoCo checks ``qpos``, ``qvel`` and ``qacc`` for NaN and huge values at every step,
+        counts a warning and resets the state: the counters (live views of ``mjData``) say
+        it all, three attribute reads instead of scanning the state.
+        """
+        stats = self._warning_stats
+        total = stats[0].number + stats[1].number + stats[2].number
+        if total == self._warning_total:
+            return
         before, counts = self._warnings, self._warning_counts()
         self._warnings = counts
+        self._warning_total = total
         d = self.data
-        if counts == before and np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)):
-            return
         # MuJoCo counts each warning; on a bad acceleration it also resets the state itself.
         names = [
             mujoco.mjtWarning(w).name

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 
+from motion_graph import jit
 from motion_graph.geometry import FloatArray
 from motion_graph.geometry.swing_twist import quat_between, quat_exp, quat_product
 from motion_graph.ik.layout import IntArray
@@ -108,3 +109,7 @@ def unit_balls(q: FloatArray, balls: IntArray) -> FloatArray:
         for i in range(4):
             out[iq + i] = q[iq + i] / n
     return out
+
+
+if jit.AHEAD is not None:  # compiled ahead of time (motion_graph.aot): the solver calls it
+    unit_balls = jit.AHEAD.unit_balls

@@ -1,6 +1,9 @@
-"""Build the ahead-of-time IK step (:mod:`motion_graph.aot`).
+"""Build the ahead-of-time kernels: the IK step and the MuJoCo body's (:mod:`motion_graph.aot`).
 
-``python -m motion_graph.ik.aot_build`` compiles it.
+``python -m motion_graph.aot_build`` compiles them.
+
+A module of its own above ``ik`` and ``bodies`` (scripts/layers.py), since it exports
+kernels of both.
 
 This runs numba (``numba.pycc``) with the just-in-time kernel, so run it in a process of its
 own; it is what ``./dev setup`` runs after compiling the just-in-time cache. ``--force``
@@ -18,8 +21,18 @@ from typing import Any
 from numba.pycc.cc import CC
 
 from motion_graph import jit
-from motion_graph.aot import MODULE, SIGNATURE, cache_dirs, file_name, find
-from motion_graph.ik import kernel
+from motion_graph.aot import (
+    BALL_PD_SIGNATURE,
+    HINGE_TARGETS_SIGNATURE,
+    MODULE,
+    SIGNATURE,
+    UNIT_BALLS_SIGNATURE,
+    cache_dirs,
+    file_name,
+    find,
+)
+from motion_graph.bodies import ball_pd, pd_targets
+from motion_graph.ik import kernel, manifold
 
 
 def build(verbose: bool = False) -> Path:
@@ -37,6 +50,9 @@ def build(verbose: bool = False) -> Path:
                            f"kernel, but this process runs {jit.MODE!r}: run it with "
                            f"{jit.KERNEL_ENV}=jit")
     step: Any = kernel.ik_step
+    unit: Any = manifold.unit_balls
+    pd: Any = ball_pd.ball_pd
+    targets: Any = pd_targets.hinge_targets
 
     def ik_step_entry(q: Any, kin_h: Any, jac: Any, tp: Any, tv: Any, rot_err: Any, tw: Any,
                       tasks: Any, mask: Any, triads: Any, vec: Any, par: Any, frozen: Any,
@@ -44,6 +60,17 @@ def build(verbose: bool = False) -> Path:
                       ball_lim: Any, rest_quat: Any) -> Any:
         return step(q, kin_h, jac, tp, tv, rot_err, tw, tasks, mask, triads, vec, par,
                     frozen, out_q, out_dq, extra, dt, qcol, balls, ball_lim, rest_quat)
+
+    def unit_balls_entry(q: Any, balls: Any) -> Any:
+        return unit(q, balls)
+
+    def ball_pd_entry(qpos: Any, qvel: Any, gravcomp: Any, index: Any, target: Any,
+                      omega: Any, gains: Any, limit: Any, ctrl: Any) -> None:
+        pd(qpos, qvel, gravcomp, index, target, omega, gains, limit, ctrl)
+
+    def hinge_targets_entry(q: Any, dq: Any, lower: Any, upper: Any, kp: Any, kd: Any,
+                            q_target: Any, dq_target: Any, ctrl: Any, actuators: Any) -> Any:
+        return targets(q, dq, lower, upper, kp, kd, q_target, dq_target, ctrl, actuators)
 
     errors = []
     suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
@@ -55,6 +82,9 @@ def build(verbose: bool = False) -> Path:
             cc.output_file = f"{MODULE}_build_{os.getpid()}{suffix}"
             cc.verbose = verbose
             cc.export("ik_step", SIGNATURE)(ik_step_entry)
+            cc.export("unit_balls", UNIT_BALLS_SIGNATURE)(unit_balls_entry)
+            cc.export("ball_pd", BALL_PD_SIGNATURE)(ball_pd_entry)
+            cc.export("hinge_targets", HINGE_TARGETS_SIGNATURE)(hinge_targets_entry)
             cc.compile()
             target = d / file_name()
             os.replace(d / cc.output_file, target)
