@@ -19,13 +19,17 @@ Results = dict[str, object]
 def _core(quick: bool) -> Results:
     # each benchmark loads only what it measures
     from motion_graph.bench import core
+    from motion_graph.demo.runner import load_character
 
     reps = 2 if quick else 5
-    med, p99 = [], []
-    for _ in range(reps):
+    med, p99, ball = [], [], []
+    ball_character = load_character("ball")
+    for _ in range(reps):  # the two characters in turns, so they see the same machine
         t = core.tick_times_us(n_ticks=600 if quick else 3000)
         med.append(float(np.median(t)))
         p99.append(float(np.percentile(t, 99)))
+        t = core.tick_times_us(n_ticks=600 if quick else 3000, character=ball_character)
+        ball.append(float(np.median(t)))
     step = [float(np.median(core.ik_step_us(500 if quick else 2000))) for _ in range(reps)]
     solve_med, success = [], []
     for _ in range(reps):
@@ -35,6 +39,7 @@ def _core(quick: bool) -> Results:
     return {
         "tick_us_median": float(np.median(med)),
         "tick_us_p99": float(np.median(p99)),
+        "ball_character_tick_us_median": float(np.median(ball)),
         "ik_step_us_median": float(np.median(step)),
         "ik_solve_ms_median": float(np.median(solve_med)),
         "ik_success_rate": float(min(success)),
@@ -45,7 +50,13 @@ def _sim(quick: bool) -> Results:
     # each benchmark loads only what it measures
     from motion_graph.bench.sim import measure_realtime_factor
 
-    return {"sim_realtime_factor": float(measure_realtime_factor(2.0 if quick else 5.0))}
+    duration_s = 2.0 if quick else 5.0
+    return {
+        "sim_realtime_factor": float(measure_realtime_factor(duration_s)),
+        "ball_character_sim_realtime_factor": float(
+            measure_realtime_factor(duration_s, character="ball")
+        ),
+    }
 
 
 def _dxl(quick: bool) -> Results:

@@ -12,7 +12,8 @@ from motion_graph.sim.person import demo_person
 
 
 def measure_realtime_factor(
-    duration_s: float = 5.0, rate_hz: float = 200.0, behavior: str = "wave"
+    duration_s: float = 5.0, rate_hz: float = 200.0, behavior: str = "wave",
+    character: str = "hinge",
 ) -> float:
     """Simulated time per wall-clock time of the whole loop on the MuJoCo body.
 
@@ -26,12 +27,14 @@ def measure_realtime_factor(
         duration_s: Simulated time to run [s].
         rate_hz: Control rate [Hz].
         behavior: Shipped behaviour to run.
+        character: The package's character (``hinge``, or ``ball``: its ball joints' PD on
+            SO(3) runs at every physics step).
 
     Returns:
         Realtime factor: simulated seconds per wall-clock second (10 means 10x real time).
     """
-    robot, part_map = load_character()
-    body = MujocoBody.from_files(joint_names=robot.joint_names)
+    robot, part_map = load_character(character)
+    body = MujocoBody.for_character(character=character)
     kernel.warm_up()  # the once-per-process load of the compiled IK step is not the loop
     try:
         t0 = time.perf_counter()
