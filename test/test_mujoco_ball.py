@@ -236,3 +236,25 @@ def test_a_minute_of_moving_commands_stays_finite(robot: RobotModel, body: Mujoc
         body.advance(dt)
     r = body.read()
     assert np.all(np.isfinite(r.q)) and np.all(np.isfinite(r.dq))
+
+
+def test_the_renderer_draws_the_ball_character(tmp_path: Path) -> None:
+    """The README's picture: render_contact_sheet runs a behaviour on the ball body."""
+    from motion_graph.demo.render import RenderError, render_contact_sheet
+
+    try:
+        out = render_contact_sheet(tmp_path / "ball.png", "wave", duration_s=1.2, frames=2,
+                                   columns=2, width=120, height=150, start_s=0.5,
+                                   character="ball")
+    except RenderError as exc:
+        pytest.skip(f"no offscreen OpenGL here: {exc}")
+    assert out.is_file() and out.stat().st_size > 10_000
+
+
+def test_the_readme_shows_the_ball_character_and_design_explains_the_conventions() -> None:
+    root = ROOT
+    picture = "docs/images/ball_wave_contact_sheet.png"
+    assert f"]({picture})" in (root / "README.md").read_text(encoding="utf-8")
+    assert (root / picture).stat().st_size > 100_000
+    design = (root / "docs" / "design.md").read_text(encoding="utf-8")
+    assert "## Joint conventions: the hinge and the ball-jointed character" in design

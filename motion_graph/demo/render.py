@@ -214,6 +214,7 @@ def render_contact_sheet(
     person: Any = None,
     params: Mapping[str, float] | None = None,
     start_s: float = 1.0,
+    character: str = "hinge",
 ) -> Path:
     """Run a behaviour on the MuJoCo body and save a grid of snapshots as a PNG.
 
@@ -232,6 +233,7 @@ def render_contact_sheet(
         person: A :class:`~motion_graph.sim.person.ScriptedPerson`; default: the demo person.
         params: Behaviour parameter values.
         start_s: Time of the first snapshot [s].
+        character: The package's character: ``hinge`` or ``ball`` (ball joints, PD on SO(3)).
 
     Returns:
         The path written.
@@ -250,9 +252,9 @@ def render_contact_sheet(
     from motion_graph.robot import PartMap, RobotModel
     from motion_graph.sim.person import demo_person
 
-    robot = RobotModel.from_urdf(character_urdf(), base_position=BASE)
-    part_map = PartMap.load(character_part_map(), robot)
-    body = MujocoBody.from_files(joint_names=robot.joint_names)
+    robot = RobotModel.from_urdf(character_urdf(character), base_position=BASE)
+    part_map = PartMap.load(character_part_map(character), robot)
+    body = MujocoBody.for_character(character=character)
     renderer = FrameRenderer(body, width, height)  # fail early, before the run
     try:
         log = run_behavior(
@@ -285,7 +287,9 @@ def render_contact_sheet(
         ax.axis("off")
         if k < len(images):
             ax.imshow(images[k])
-    fig.suptitle(f"{log.behavior} on the MuJoCo body (PD joints, 1 ms physics)")
+    joints = "ball joints: PD on SO(3)" if robot.layout.has_balls else "PD joints"
+    fig.suptitle(f"{log.behavior} on the MuJoCo body of the {character} character ({joints}, "
+                 "1 ms physics)")
     fig.tight_layout()
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
