@@ -25,6 +25,10 @@ launch:
     default: mujoco
     description: "simulated body: mujoco (physics) or kinematic (ideal joints)"
 - arg:
+    name: character
+    default: hinge
+    description: "the package's character: hinge (one-angle joints) or ball (ball-jointed shoulders, wrists, waist and neck)"
+- arg:
     name: person
     default: demo
     description: "scripted person: demo (walks up, offers a hand), sweep (hand sweeping) or none (no scripted person: a real tracker's, or another launch's)"
@@ -72,6 +76,7 @@ launch:
         output: screen
         param:
         - {name: body, value: $(var body)}
+        - {name: character, value: $(var character)}
         - {name: world_frame, value: $(var world_frame)}
         # The character's pelvis above the floor: the mount of config/part_maps/character.yaml,
         # where the motion node places the robot, so the TF links match its targets.
@@ -98,6 +103,7 @@ launch:
         file: $(find-pkg-share motion_graph)/launch/motion.launch.yaml
         arg:
         - {name: behavior, value: $(var behavior)}
+        - {name: character, value: $(var character)}
         - {name: rate, value: $(var rate)}
         - {name: world_frame, value: $(var world_frame)}
 - node:

@@ -45,11 +45,14 @@ if os.environ.get("MOTION_GRAPH_JIT", "1").strip() == "0":
 AHEAD: types.ModuleType | None = aot.load() if _wanted in ("auto", "aot") else None
 
 _numba: Any = None
+_register_jitable: Any = None
 if AHEAD is None and _wanted != "numpy":
     try:
         import numba as _numba
+        from numba.extending import register_jitable as _register_jitable
     except ImportError:  # pragma: no cover - depends on the environment
         _numba = None
+        _register_jitable = None
 
 #: Which compiled code runs: ``"aot"`` (the built extension), ``"jit"`` (numba), ``"numpy"``.
 MODE: str = "aot" if AHEAD is not None else "jit" if _numba is not None else "numpy"
@@ -68,6 +71,19 @@ def njit(fn: F) -> F:
     if _numba is None:
         return fn
     return cast(F, _numba.njit(cache=True, nogil=True, error_model="numpy")(fn))
+
+
+def jitable(fn: F) -> F:
+    """Let kernels call ``fn`` (numba's ``register_jitable``); Python callers get ``fn`` itself.
+
+    For small float-level helpers that belong to a lower layer (the rotation maths of
+    :mod:`motion_graph.geometry.swing_twist`): plain Python functions everywhere, compiled
+    into the kernels that call them. Without numba (or ahead of time, where the kernels
+    that call them are compiled already), ``fn`` is returned unchanged.
+    """
+    if _register_jitable is None:
+        return fn
+    return cast(F, _register_jitable(fn))
 
 
 def is_kernel(obj: object) -> bool:

@@ -36,7 +36,7 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "errors": (),
     "aot": (),
     "jit": ("aot",),
-    "geometry": ("errors",),
+    "geometry": ("errors", "jit"),
     "yaml_lines": ("errors",),
     "config_yaml": ("errors", "yaml_lines"),
     "resources": ("errors",),
@@ -50,8 +50,10 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "robot": ("errors", "geometry", "config_yaml"),
     "tf": ("errors", "geometry"),
     "ik": ("errors", "geometry", "aot", "jit", "robot"),
-    "bodies": ("errors", "geometry", "config_yaml", "resources", "robot"),
+    "bodies": ("errors", "geometry", "jit", "config_yaml", "resources", "robot"),
     "sim": ("errors", "geometry"),
+    # the ahead-of-time build of the IK's and the MuJoCo body's kernels (run by ./dev setup)
+    "aot_build": ("aot", "jit", "ik", "bodies"),
     "engine": (
         "errors", "geometry", "spec", "graph", "machine", "trajectory", "robot", "ik", "bodies",
     ),

@@ -20,12 +20,13 @@ from motion_graph.bodies.base import Body
 from motion_graph.bodies.kinematic import KinematicBody
 from motion_graph.control import BehaviorController, ControllerSettings, load_engine
 from motion_graph.engine import MotionEngine
-from motion_graph.errors import MotionGraphError
+from motion_graph.errors import MotionGraphError, NameNotFoundError
 from motion_graph.geometry import FloatArray, Pose
 from motion_graph.graph import GraphInputs, StampedPose
 from motion_graph.ik import IkSettings
-from motion_graph.resources import character_part_map, character_urdf
+from motion_graph.resources import DEFAULT_CHARACTER, character_part_map, character_urdf
 from motion_graph.robot import PartMap, RobotModel, load_robot
+from motion_graph.robot.joints import JointLayout
 from motion_graph.sim.person import ScriptedPerson
 
 PERSON_LOG_PARTS = ("head", "r_wrist", "body")
@@ -46,8 +47,8 @@ class RunLog:
         target: Target positions [m] per part, (N, 3) (NaN before the first command).
         target_valid: Whether the target was valid, per part, (N,).
         measured: Part frame positions [m] from the measured posture (FK), (N, 3).
-        q_cmd: Commanded joint positions [rad], (N, n).
-        q_meas: Measured joint positions [rad], (N, n).
+        q_cmd: Commanded joint positions [rad], (N, nq), in the robot's layout.
+        q_meas: Measured joint positions [rad], (N, nq).
         joint_names: Joint order of q_cmd and q_meas.
         lower: Joint lower limits [rad].
         upper: Joint upper limits [rad].
@@ -78,15 +79,41 @@ class RunLog:
     people: dict[str, dict[str, FloatArray]] = field(default_factory=dict)
     transitions: list[tuple[float, str, str]] = field(default_factory=list)
     tick_us: FloatArray = field(default_factory=lambda: np.zeros(0))
+    layout: JointLayout | None = None
+    """The robot's joint layout (None: one value per joint, the scalar convention)."""
 
     def state_mask(self, *names: str) -> np.ndarray:
         """Boolean mask of the ticks spent in any of the named states."""
         return np.isin(np.array(self.states), names)
 
+    def joint_angles(self, name: str) -> tuple[FloatArray, FloatArray]:
+        """Commanded and measured angle [rad] (N,) of a scalar joint.
 
-def load_character() -> tuple[RobotModel, PartMap]:
-    """The package's own character: robot model and part map."""
-    return load_robot(character_urdf(), character_part_map())
+        A one-angle joint by its name; a ball joint's component by its twin hinge's name
+        (the scalar convention, :class:`~motion_graph.robot.joints.JointLayout`).
+
+        Raises:
+            NameNotFoundError: No such scalar joint (the message lists them).
+        """
+        layout = self.layout
+        names = self.joint_names if layout is None else layout.scalar_names
+        if name not in names:
+            raise NameNotFoundError("joint", name, names)
+        k = names.index(name)
+        if layout is None or not layout.has_balls:
+            return self.q_cmd[:, k], self.q_meas[:, k]
+        cmd = np.array([layout.to_scalar(q)[0][k] for q in self.q_cmd])
+        meas = np.array([layout.to_scalar(q)[0][k] for q in self.q_meas])
+        return cmd, meas
+
+
+def load_character(character: str = DEFAULT_CHARACTER) -> tuple[RobotModel, PartMap]:
+    """One of the package's characters: robot model and part map.
+
+    Args:
+        character: Its name, one of :data:`~motion_graph.resources.CHARACTERS`.
+    """
+    return load_robot(character_urdf(character), character_part_map(character))
 
 
 def run_behavior(
@@ -140,7 +167,7 @@ def run_behavior(
     for name, value in (params or {}).items():
         engine.set_param(name, value)
     if body is None:
-        body = KinematicBody(robot.joint_names, robot.lower, robot.upper)
+        body = KinematicBody.for_robot(robot)
     dt = 1.0 / rate_hz
     n = round(duration_s * rate_hz)
     cast = ([person] if person is not None else []) + list(people)
@@ -152,6 +179,8 @@ def run_behavior(
     log = _empty_log(spec.name, type(body).__name__, rate_hz, n, parts, robot, spec)
     log.people = {p.person_id: {k: np.full((n, 3), np.nan) for k in PERSON_LOG_PARTS}
                   for p in cast}
+    names = part_map.part_names
+    rows = [names.index(p) for p in parts]  # the logged parts' rows in the IK's part poses
     if on_transition is not None:
         controller.add_transition_listener(on_transition)
     controller.add_transition_listener(lambda t, a, b: log.transitions.append((t, a, b)))
@@ -184,7 +213,7 @@ def run_behavior(
         body.advance(dt)
         reading = body.read()
         controller.measure(reading.q, t)
-        _record(log, engine, i, t, q_cmd, reading.q, scripted.seen)
+        _record(log, engine, i, t, q_cmd, reading.q, scripted.seen, rows)
         for pid, seen in scripted.seen_by_id.items():
             for k, arr in log.people[pid].items():
                 if k in seen:
@@ -255,7 +284,7 @@ def _empty_log(
     robot: RobotModel,
     spec: BehaviorSpec,
 ) -> RunLog:
-    nj = len(robot.joint_names)
+    nj = robot.nq
     nan3 = lambda: np.full((n, 3), np.nan)  # noqa: E731
     return RunLog(
         behavior=name,
@@ -276,6 +305,7 @@ def _empty_log(
         person={p: nan3() for p in PERSON_LOG_PARTS},
         params={p: np.zeros(n) for p in spec.parameters},
         tick_us=np.zeros(n),
+        layout=robot.layout,
     )
 
 
@@ -287,19 +317,21 @@ def _record(
     q_cmd: FloatArray,
     q_meas: FloatArray,
     seen: dict[str, Pose],
+    rows: Sequence[int],
 ) -> None:
     log.t[i] = t
     log.states[i] = engine.state
     log.q_cmd[i] = q_cmd
     log.q_meas[i] = q_meas
-    measured = engine.ik.part_poses(q_meas)
-    for p in log.parts:
+    # the parts' frames at the measured posture (into the IK's own buffers, no copies)
+    positions, _ = engine.ik.part_pose_arrays(q_meas)
+    for p, row in zip(log.parts, rows, strict=True):
         st = engine.parts[p]
         log.desired[p][i] = st.desired_p
         if st.command is not None:
             log.target[p][i] = st.target_p
         log.target_valid[p][i] = st.target_valid
-        log.measured[p][i] = measured[p][0]
+        log.measured[p][i] = positions[row]
     for k in PERSON_LOG_PARTS:
         if k in seen:
             log.person[k][i] = seen[k].p

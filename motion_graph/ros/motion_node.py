@@ -52,7 +52,7 @@ from motion_graph.control.loop import ControlLoop, start_control_loop, stop_cont
 from motion_graph.control.posture import StartPosture
 from motion_graph.control.tick_stats import TickStats
 from motion_graph.errors import MotionGraphError
-from motion_graph.resources import character_urdf
+from motion_graph.resources import character_files
 from motion_graph.ros.agent_outputs import AgentOutputs
 from motion_graph.ros.behavior_params import BehaviorParams, apply_bindings, set_behavior_params
 from motion_graph.ros.entry import run_node
@@ -213,8 +213,9 @@ class MotionNode(ReleasingLifecycleNode):
 
     def _load(self) -> None:
         """Read the files and build the controller (off the executor: seconds on a busy host)."""
-        urdf = Path(get_str(self, "urdf") or character_urdf())
-        behavior, part_map = get_str(self, "behavior"), get_str(self, "part_map") or None
+        files = character_files(get_str(self, "character"))
+        urdf = Path(get_str(self, "urdf") or files.urdf)
+        behavior, part_map = get_str(self, "behavior"), get_str(self, "part_map") or files.part_map
         inputs = FrameInputs(FrameBuffer(cache_time_s=10.0), get_str(self, "world_frame"),
                              get_float(self, "person_timeout_s"))
         inputs.humans = TrackedHumans()
@@ -238,7 +239,7 @@ class MotionNode(ReleasingLifecycleNode):
         assert self._inputs is not None
         self._io = MotionInputs(self, self._inputs, control, self._on_event)
         self._out = MotionOutputs(self, get_str(self, "command_topic_format"),
-                                  control.joint_names, get_str(self, "world_frame"),
+                                  control.robot.layout, get_str(self, "world_frame"),
                                   get_bool(self, "publish_robot_description"))
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._diagnostics_timer)
         self._out.publish_description(self._urdf_xml)

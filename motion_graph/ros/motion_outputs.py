@@ -24,6 +24,7 @@ from visualization_msgs.msg import MarkerArray
 
 from motion_graph.engine import MotionEngine
 from motion_graph.geometry import FloatArray, matrix_to_quat_xyzw
+from motion_graph.robot.joints import JointLayout
 from motion_graph.ros import qos
 from motion_graph.ros.cdr import JointStateWriter, MarkerArrayWriter, TfWriter
 from motion_graph.ros.conversions import (
@@ -52,24 +53,27 @@ class MotionOutputs:
     Args:
         node: The motion node.
         command_format: One of :data:`COMMAND_TYPES`.
-        joint_names: Joint order of the commands.
+        layout: The robot's joints: commands name its scalar joints (a ball joint as its
+            twin's three hinges, :class:`~motion_graph.robot.joints.JointLayout`).
         world_frame: Frame of the targets and markers.
         publish_description: Also publish the URDF on ``robot_description``.
     """
 
     def __init__(self, node: LifecycleNode, command_format: str,
-                 joint_names: tuple[str, ...], world_frame: str,
+                 layout: JointLayout, world_frame: str,
                  publish_description: bool = False) -> None:
         self.node = node
         ns = node.get_namespace().strip("/")
         self.target_prefix = f"{ns}/{TARGET_FRAME_PREFIX}" if ns else TARGET_FRAME_PREFIX
         """``target/`` in the root namespace, ``<namespace>/target/`` in another."""
         self.format = command_format
-        self.joint_names = joint_names
+        self.layout = layout
+        self.joint_names = layout.scalar_names
         self.world_frame = world_frame
         self.period_s = 0.005
         """Control period [s]: a joint trajectory point is due two periods ahead."""
-        self._command = JointStateWriter(joint_names) if command_format == "joint_state" else None
+        self._command = (JointStateWriter(self.joint_names) if command_format == "joint_state"
+                         else None)
         self._target_writers: dict[tuple[str, tuple[str, ...]], TfWriter] = {}
         self._marker_writers: dict[tuple[object, ...], MarkerArrayWriter] = {}
         self.tf = TfBroadcaster(node)
@@ -101,6 +105,10 @@ class MotionOutputs:
         """The joint targets ``q`` [rad], ``dq`` [rad/s] of the tick at engine time ``t_s``."""
         if not self._live:
             return
+        if self.layout.has_balls:  # a ball joint as its twin's three hinges
+            q, dq_s = self.layout.to_scalar(q, dq)
+            assert dq_s is not None
+            dq = dq_s
         if self._command is not None:
             self.command.publish(self._command.write(round(t_s * 1e9), q, dq))
         elif self.format == "forward_position":
