@@ -89,6 +89,13 @@ def test_no_module_is_over_600_lines() -> None:
     assert not long, f"split these modules (at most {MAX_LINES} lines): {long}"
 
 
+def test_the_motion_node_stays_thin() -> None:
+    """The node converts and calls the core (issue 14: under 400 lines); the rest is below."""
+    path = ROOT / "motion_graph" / "ros" / "motion_node.py"
+    n = len(path.read_text(encoding="utf-8").splitlines())
+    assert n < 400, f"motion_node.py has {n} lines: move what is not ROS glue out of it"
+
+
 def test_the_layer_picture_is_current() -> None:
     text = (ROOT / "docs" / "images" / "layers.txt").read_text(encoding="utf-8")
     assert text == layers.edge_list_text(_edges()), (

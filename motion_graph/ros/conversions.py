@@ -8,6 +8,7 @@ field is wrong, so bad data is counted and never reaches the graph or the IK.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
@@ -15,6 +16,8 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PointStamped, PoseStamped, Quaternion, TransformStamped
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ROSClock
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, String
@@ -53,6 +56,17 @@ def s_to_time(t_s: float) -> Time:
     # 1e9 ns, and wrapping that to 0 without carrying would move the stamp back by 1 s.
     ns = round(t_s * 1e9)
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def clock_now_s(clock: RclpyClock) -> float:
+    """A node clock's time now [s].
+
+    Simulated (``/clock``) with ``use_sim_time``, else the wall clock: what ``Clock.now()``
+    reads then, without making a ``Time`` object (a few µs a tick).
+    """
+    if isinstance(clock, ROSClock) and not clock.ros_time_is_active:
+        return time.time_ns() * 1e-9
+    return float(clock.now().nanoseconds) * 1e-9
 
 
 def clock_msg(t_s: float) -> Clock:

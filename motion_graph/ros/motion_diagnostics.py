@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
+from motion_graph import jit
 from motion_graph.control.controller import BehaviorController
 from motion_graph.control.frame_inputs import FrameInputs
 from motion_graph.control.loop import ControlLoop
@@ -78,6 +79,15 @@ def humans_values(inputs: FrameInputs) -> Values:
     }
 
 
+def configured_text(took_s: float, control: BehaviorController, inputs: FrameInputs,
+                    commands: str) -> str:
+    """The log line of a configure that succeeded (``commands``: format and topic)."""
+    behavior = control.engine.behavior
+    return (f"configured in {took_s:.2f} s: behaviour {behavior.name!r} ({behavior.source}), "
+            f"{len(control.joint_names)} joints, frames {list(inputs.frame_names)}, "
+            f"commands as {commands} (compiled IK: {jit.MODE})")
+
+
 def scheduling_text(loop: ControlLoop | None, middleware_threads: int) -> str:
     """How the control thread is scheduled, in words ("" when it is not running)."""
     if loop is None:
@@ -116,6 +126,8 @@ def motion_diagnostics(
     name: str,
     lifecycle: str,
     controller: BehaviorController | None,
+    inputs: MotionInputs | None,
+    scheduling: str,
     values: Values,
     errors_total: int,
     stamp: object,
@@ -126,10 +138,13 @@ def motion_diagnostics(
         name: The node's name.
         lifecycle: Its lifecycle state's label.
         controller: Its controller (None while unconfigured).
-        values: Every key/value pair (tick statistics, TF and controller values, counters).
+        inputs: Its input handles (None while unconfigured).
+        scheduling: How its control thread runs (:func:`scheduling_text`).
+        values: The tick statistics and TF values; :func:`status_values` are added.
         errors_total: Tick errors since start.
         stamp: The header stamp.
     """
+    values.update(status_values(lifecycle, controller, inputs, scheduling))
     level, message = DiagnosticStatus.OK, lifecycle
     if controller is not None and lifecycle == "active":
         message = f"active, state {controller.engine.state}"

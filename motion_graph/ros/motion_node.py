@@ -9,19 +9,13 @@ control thread and publishes what it returns (:mod:`~motion_graph.ros.motion_out
 :mod:`~motion_graph.ros.motion_diagnostics`). Topics and parameters: docs/nodes.md and
 :data:`~motion_graph.ros.motion_params.PARAMETERS`.
 
-Lifecycle: ``configure`` loads the robot, part map and behaviour (a problem is logged with
-its ``file:line`` and the transition FAILS; a later configure can succeed), declares the
-behaviour's parameters as ``params.<name>`` (:mod:`~motion_graph.ros.behavior_params`) and
-creates the publishers and subscriptions. ``activate`` waits up to
-``measured_posture_timeout_s`` for ``/joint_states`` and starts the controller; with
-``require_measured_posture`` (default) it FAILS, logging why, when none came.
-``deactivate`` stops ticking (the robot holds the last command); ``cleanup``/``shutdown``
-destroy everything and undeclare ``params.*``.
-
-Threads: the ticks run on a control thread (``SCHED_FIFO`` at ``realtime_priority``); the
-executor serves parameters, services, events and lifecycle transitions, under one lock with
-the tick. Target frames, markers and diagnostics are built in stages between ticks
-(:class:`~motion_graph.control.jobs.StagedJobs`). Hot reload: :mod:`~motion_graph.ros.hot_reload`.
+Lifecycle: ``configure`` loads robot, part map and behaviour (a ``file:line`` problem FAILS
+it), declares ``params.<name>`` and creates the handles; ``activate`` waits up to
+``measured_posture_timeout_s`` for ``/joint_states`` (FAILS without, when
+``require_measured_posture``) and starts the control thread (``SCHED_FIFO``); ``deactivate``
+holds the last command; ``cleanup``/``shutdown`` destroy everything. The executor serves
+parameters (:mod:`~motion_graph.ros.motion_updates`), services, events and transitions under
+one lock with the tick; outputs are built in stages between ticks (``StagedJobs``).
 """
 
 from __future__ import annotations
@@ -31,7 +25,6 @@ import sys
 import threading
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import replace
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -39,52 +32,30 @@ from typing import Any
 import rclpy
 import rclpy.exceptions
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import ROSClock
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.timer import Timer
 
-from motion_graph import jit
 from motion_graph.control import BehaviorController, FrameInputs
-from motion_graph.control.humans import TrackedHumans
 from motion_graph.control.jobs import StagedJobs
 from motion_graph.control.loop import ControlLoop, start_control_loop, stop_control_loop
 from motion_graph.control.posture import StartPosture
 from motion_graph.control.tick_stats import TickStats
 from motion_graph.errors import MotionGraphError
 from motion_graph.resources import character_files
+from motion_graph.ros import motion_diagnostics as diag
+from motion_graph.ros import motion_params as mp
+from motion_graph.ros import motion_updates as updates
 from motion_graph.ros.agent_outputs import AgentOutputs
-from motion_graph.ros.behavior_params import BehaviorParams, apply_bindings, set_behavior_params
+from motion_graph.ros.behavior_params import BehaviorParams, set_behavior_params
+from motion_graph.ros.conversions import clock_now_s
 from motion_graph.ros.entry import run_node
 from motion_graph.ros.hot_reload import HotReload
 from motion_graph.ros.hri_input import HriInput
 from motion_graph.ros.lifecycle_base import ReleasingLifecycleNode
-from motion_graph.ros.motion_diagnostics import (
-    motion_diagnostics,
-    scheduling_text,
-    status_values,
-    tf_values,
-)
 from motion_graph.ros.motion_inputs import MotionInputs
 from motion_graph.ros.motion_outputs import MotionOutputs
-from motion_graph.ros.motion_params import (
-    AUX_MAX_DELAY_S,
-    BIND_PREFIX,
-    BINDINGS_PERIOD_S,
-    COMMAND_TOPICS,
-    DIAGNOSTICS_PERIOD_S,
-    JOINT_STATES_TOPIC,
-    MARKER_RATE_HZ,
-    NODE_NAME,
-    PARAM_PREFIX,
-    PARAMETERS,
-    TARGET_TF_RATE_HZ,
-    controller_settings,
-    glitch_settings,
-    loop_scheduling,
-)
-from motion_graph.ros.params import declare, get_bool, get_float, get_str
-from motion_graph.tf import FrameBuffer
+from motion_graph.ros.params import declare, get_bool, get_str
 
 
 class MotionNode(ReleasingLifecycleNode):
@@ -95,12 +66,12 @@ class MotionNode(ReleasingLifecycleNode):
         **kwargs: Passed to :class:`rclpy.lifecycle.LifecycleNode`.
     """
 
-    def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
+    def __init__(self, node_name: str = mp.NODE_NAME, **kwargs: Any) -> None:
         # Undeclared names reach the set callbacks, which refuse them naming the valid ones
         # (BehaviorParams): "bind.nope" is answered with the bindable nodes.
         kwargs.setdefault("allow_undeclared_parameters", True)
         super().__init__(node_name, **kwargs)
-        declare(self, PARAMETERS)
+        declare(self, mp.PARAMETERS)
         self.add_on_set_parameters_callback(self._check_params)
         self.add_post_set_parameters_callback(self._after_set)
         # The control thread and the executor's callbacks (parameters, events, reload,
@@ -121,13 +92,13 @@ class MotionNode(ReleasingLifecycleNode):
         self._no_posture = False  # the last activate failed for want of /joint_states
         self._scheduling = ""  # how the control thread runs, in words
         self._stats = TickStats()
-        self._jobs = StagedJobs(AUX_MAX_DELAY_S, self._time_left_s)
-        for kind, rate_hz in (("targets", TARGET_TF_RATE_HZ), ("markers", MARKER_RATE_HZ)):
+        self._jobs = StagedJobs(mp.AUX_MAX_DELAY_S, self._time_left_s)
+        for kind, rate_hz in (("targets", mp.TARGET_TF_RATE_HZ), ("markers", mp.MARKER_RATE_HZ)):
             self._jobs.add(kind, 1.0 / rate_hz, partial(self._output_job, kind), catch_up_s=0.1)
-        self._jobs.add("diagnostics", DIAGNOSTICS_PERIOD_S, self._diagnostics_job,
-                       catch_up_s=DIAGNOSTICS_PERIOD_S)
-        self._jobs.add("bindings", BINDINGS_PERIOD_S, self._bindings_job,
-                       catch_up_s=BINDINGS_PERIOD_S)
+        self._jobs.add("diagnostics", mp.DIAGNOSTICS_PERIOD_S, self._diagnostics_job,
+                       catch_up_s=mp.DIAGNOSTICS_PERIOD_S)
+        self._jobs.add("bindings", mp.BINDINGS_PERIOD_S, self._bindings_job,
+                       catch_up_s=mp.BINDINGS_PERIOD_S)
         self._reload = HotReload(self, self._lock, self._params, self._now_s,
                                  lambda: self._loop is not None)
         self._answer_during_transitions()
@@ -145,46 +116,23 @@ class MotionNode(ReleasingLifecycleNode):
             return set_behavior_params(control.engine if control else None, params)
 
     def _after_set(self, params: Sequence[Parameter[Any]]) -> None:
-        control, inputs = self._control, self._inputs
+        """Apply a checked set (:mod:`~motion_graph.ros.motion_updates`)."""
         for p in params:
             if p.name == "behavior":
                 self._reload.apply()
-            elif p.name.startswith(PARAM_PREFIX):
+            elif p.name.startswith(mp.PARAM_PREFIX):
                 self.get_logger().info(f"{p.name} = {p.value}")
-            elif p.name.startswith(BIND_PREFIX) or p.name == "chosen_person":
-                self._agent_change(p)
             elif p.name == "publish_tf_targets":
                 self._publish_targets = bool(p.value)
-            elif control is None or inputs is None:
-                continue  # the rest is read at configure
-            elif p.name == "world_frame":
-                inputs.world_frame = str(p.value)
-                if self._out is not None:
-                    self._out.world_frame = str(p.value)
-            elif p.name == "person_timeout_s":
-                inputs.person_timeout_s = float(p.value)
-            elif p.name in ("person_max_speed_mps", "person_glitch_reset_s"):
-                if inputs.glitches is not None:
-                    inputs.glitches.settings = glitch_settings(self)
-            elif p.name in ("joint_states_timeout_s", "require_measured_posture"):
-                control.settings = replace(control.settings,
-                                           hold_after_s=controller_settings(self).hold_after_s)
-
-    def _agent_change(self, p: Parameter[Any]) -> None:
-        """A ``bind.*`` or ``chosen_person`` set (checked already): apply it, tell the agent."""
-        with self._lock:
-            control = self._control
-            if control is None:
-                return
-            if p.name == "chosen_person":
-                control.choose_person(str(p.value) or None)
-                changes = [f"chosen_person = {p.value!r}"]
-            else:
-                changes = apply_bindings(control, [p])
-            if self._agent is not None:
-                self._agent.publish_bindings(control.engine)
-        for line in changes:
-            self.get_logger().info(line)
+            with self._lock:
+                control, inputs = self._control, self._inputs
+                if control is None or inputs is None:
+                    continue  # the rest is read at configure
+                if updates.is_agent_param(p.name):
+                    for line in updates.apply_agent_change(control, self._agent, p):
+                        self.get_logger().info(line)
+                elif p.name in updates.LIVE_INPUT_PARAMS:
+                    updates.apply_input_change(self, control, inputs, self._out, p)
 
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -203,12 +151,9 @@ class MotionNode(ReleasingLifecycleNode):
             return TransitionCallbackReturn.FAILURE
         self._create_handles(control)
         fmt = get_str(self, "command_topic_format")
-        self.get_logger().info(
-            f"configured in {time.monotonic() - started:.2f} s: behaviour "
-            f"{control.engine.behavior.name!r} ({control.engine.behavior.source}), "
-            f"{len(control.joint_names)} joints, frames {list(self._inputs.frame_names)}, "
-            f"commands as {fmt} on {self.resolve_topic_name(COMMAND_TOPICS[fmt])} "
-            f"(compiled IK: {jit.MODE})")
+        self.get_logger().info(diag.configured_text(
+            time.monotonic() - started, control, self._inputs,
+            f"{fmt} on {self.resolve_topic_name(mp.COMMAND_TOPICS[fmt])}"))
         return TransitionCallbackReturn.SUCCESS
 
     def _load(self) -> None:
@@ -216,12 +161,8 @@ class MotionNode(ReleasingLifecycleNode):
         files = character_files(get_str(self, "character"))
         urdf = Path(get_str(self, "urdf") or files.urdf)
         behavior, part_map = get_str(self, "behavior"), get_str(self, "part_map") or files.part_map
-        inputs = FrameInputs(FrameBuffer(cache_time_s=10.0), get_str(self, "world_frame"),
-                             get_float(self, "person_timeout_s"))
-        inputs.humans = TrackedHumans()
-        if inputs.glitches is not None:
-            inputs.glitches.settings = glitch_settings(self)
-        settings, log = controller_settings(self), self.get_logger()
+        inputs, settings = mp.frame_inputs(self), mp.controller_settings(self)
+        log = self.get_logger()
 
         def load() -> tuple[str, BehaviorController]:
             return urdf.read_text(encoding="utf-8"), BehaviorController.from_files(
@@ -241,7 +182,7 @@ class MotionNode(ReleasingLifecycleNode):
         self._out = MotionOutputs(self, get_str(self, "command_topic_format"),
                                   control.robot.layout, get_str(self, "world_frame"),
                                   get_bool(self, "publish_robot_description"))
-        self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD_S, self._diagnostics_timer)
+        self._diag_timer = self.create_timer(mp.DIAGNOSTICS_PERIOD_S, self._diagnostics_timer)
         self._out.publish_description(self._urdf_xml)
         self._agent = AgentOutputs(self)
         self._agent.publish_bindings(control.engine)
@@ -258,7 +199,7 @@ class MotionNode(ReleasingLifecycleNode):
         if control is None:
             self.get_logger().error("activate failed: not configured")
             return TransitionCallbackReturn.FAILURE
-        control.settings = settings = controller_settings(self)
+        control.settings = settings = mp.controller_settings(self)
         self._no_posture = False
         start = time.monotonic()
         if self._io is not None:
@@ -267,19 +208,14 @@ class MotionNode(ReleasingLifecycleNode):
             posture = control.start(self._now_s(), start)
         if posture is None:
             self._no_posture = True
-            self.get_logger().error(
-                "activate failed: no /joint_states with this robot's joints within "
-                f"measured_posture_timeout_s = {settings.fresh_s:g} s, and "
-                "require_measured_posture is true (starting from a guessed posture could make "
-                "the body jump); start the driver first, or set require_measured_posture "
-                "false for a body without /joint_states")
+            self.get_logger().error(mp.no_posture_text(settings.fresh_s))
             return TransitionCallbackReturn.FAILURE
         if self._out is not None:
             self._out.period_s = settings.period_s
         self._start_loop(settings.period_s)
         self.get_logger().info(
             f"active: {1.0 / settings.period_s:g} Hz ({self._scheduling}), starting from the "
-            f"{posture.describe(self.resolve_topic_name(JOINT_STATES_TOPIC))}, "
+            f"{posture.describe(self.resolve_topic_name(mp.JOINT_STATES_TOPIC))}, "
             f"state {control.engine.state!r}")
         return super().on_activate(state)
 
@@ -287,16 +223,14 @@ class MotionNode(ReleasingLifecycleNode):
         """Start the control thread (see :mod:`motion_graph.control.loop`)."""
         self._jobs.clear()  # unfinished outputs of an earlier activation
         self._jobs.reserve_s = 0.5 * period_s  # optional stages only in the lighter ticks
-        self._jobs.schedule_from(time.monotonic() + DIAGNOSTICS_PERIOD_S, "diagnostics")
+        self._jobs.schedule_from(time.monotonic() + mp.DIAGNOSTICS_PERIOD_S, "diagnostics")
         self._loop, middleware_threads, warnings = start_control_loop(
-            period_s, self._tick, loop_scheduling(self), on_error=self._on_loop_error,
+            period_s, self._tick, mp.loop_scheduling(self), on_error=self._on_loop_error,
             name=f"{self.get_name()}_control")
-        self._scheduling = scheduling_text(self._loop, middleware_threads)
+        self._scheduling = diag.scheduling_text(self._loop, middleware_threads)
         for text in warnings:
             self.get_logger().warning(text)
-        # While active the control thread publishes the diagnostics: the timer would wake the
-        # executor thread (~1 ms of Python holding the GIL, at normal priority: if it is
-        # preempted meanwhile, the control thread waits for the GIL).
+        # While active the control thread publishes the diagnostics (see _tick).
         if self._diag_timer is not None:
             self._diag_timer.cancel()
 
@@ -355,15 +289,8 @@ class MotionNode(ReleasingLifecycleNode):
             self._report("TF drain", exc)
 
     def _now_s(self) -> float:
-        """The node's ROS time [s].
-
-        Simulated (``/clock``) with ``use_sim_time``, else the wall clock: what
-        ``Clock.now()`` reads then, without making a ``Time`` object.
-        """
-        clock = self.get_clock()
-        if isinstance(clock, ROSClock) and not clock.ros_time_is_active:
-            return time.time_ns() * 1e-9
-        return float(clock.now().nanoseconds) * 1e-9
+        """The node's ROS time [s] (:func:`~motion_graph.ros.conversions.clock_now_s`)."""
+        return clock_now_s(self.get_clock())
 
     def _time_left_s(self) -> float | None:
         loop = self._loop
@@ -373,9 +300,8 @@ class MotionNode(ReleasingLifecycleNode):
     def _tick(self, missed: int = 0) -> None:
         """One control tick, on the control thread (``missed``: deadlines missed before it).
 
-        While active the diagnostics are published from here too: done by the executor
-        thread (normal priority) they would hold the lock and the GIL that the tick needs,
-        and a busy machine can preempt that thread for tens of ms while it holds them.
+        While active it publishes the diagnostics too: the executor thread (normal priority)
+        could be preempted for tens of ms while holding the lock and the GIL the tick needs.
         """
         loop = self._loop
         if loop is not None:
@@ -402,9 +328,7 @@ class MotionNode(ReleasingLifecycleNode):
         out.publish_state(control.engine.state)
         if inputs.newest_person_s is not None:
             self._stats.add_person_age((now - inputs.newest_person_s) * 1e3)
-        # Target frames and markers cost up to a few ms of message building: they run in
-        # stages of a fraction of a ms, one per tick, when the time left before the next
-        # deadline allows (forced once a stage waited AUX_MAX_DELAY_S).
+        # Staged outputs (a fraction of a ms each) when the time left allows (StagedJobs).
         self._jobs.run("targets", now, enabled=self._publish_targets)
         self._jobs.run("markers", now)
         self._jobs.run("bindings", now)
@@ -453,17 +377,14 @@ class MotionNode(ReleasingLifecycleNode):
                 self._drain()
             values = self._stats.take()
             if self._inputs is not None and self._io is not None:
-                values.update(tf_values(self._inputs, self._io.tf, self._now_s()))
+                values.update(diag.tf_values(self._inputs, self._io.tf, self._now_s()))
         yield
-        control, out = self._control, self._out
-        if out is None:
-            return
-        lifecycle = str(self._state_machine.current_state[1])
-        values.update(status_values(lifecycle, control, self._io, self._scheduling))
-        out.diagnostics.publish(motion_diagnostics(
-            self.get_fully_qualified_name().lstrip("/"),  # c1/motion_graph in namespace c1
-            lifecycle, control, values, self._stats.errors_total,
-            self.get_clock().now().to_msg()))
+        if (out := self._out) is not None:
+            out.diagnostics.publish(diag.motion_diagnostics(
+                self.get_fully_qualified_name().lstrip("/"),  # c1/motion_graph in namespace c1
+                str(self._state_machine.current_state[1]), self._control, self._io,
+                self._scheduling, values, self._stats.errors_total,
+                self.get_clock().now().to_msg()))
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -10,11 +10,14 @@ from __future__ import annotations
 from rclpy.node import Node
 
 from motion_graph.control.controller import ControllerSettings
+from motion_graph.control.frame_inputs import FrameInputs
+from motion_graph.control.humans import TrackedHumans
 from motion_graph.control.loop import LoopScheduling
 from motion_graph.control.person_glitches import GlitchSettings
 from motion_graph.graph.bindings import frame_name_problem, is_person_id
 from motion_graph.resources import CHARACTERS, DEFAULT_CHARACTER
-from motion_graph.ros.params import ParamSpec, get_bool, get_float, get_int
+from motion_graph.ros.params import ParamSpec, get_bool, get_float, get_int, get_str
+from motion_graph.tf import FrameBuffer
 
 NODE_NAME = "motion_graph"
 PARAM_PREFIX = "params."
@@ -166,3 +169,21 @@ def loop_scheduling(node: Node) -> LoopScheduling:
         middleware_priority=get_int(node, "middleware_priority"),
         middleware_prefix=MIDDLEWARE_THREAD_PREFIX,
         switch_interval_s=get_float(node, "python_switch_interval_s"))
+
+
+def frame_inputs(node: Node) -> FrameInputs:
+    """The graph inputs a configure builds: a 10 s TF buffer, ROS4HRI people, glitch filter."""
+    inputs = FrameInputs(FrameBuffer(cache_time_s=10.0), get_str(node, "world_frame"),
+                         get_float(node, "person_timeout_s"))
+    inputs.humans = TrackedHumans()
+    if inputs.glitches is not None:
+        inputs.glitches.settings = glitch_settings(node)
+    return inputs
+
+
+def no_posture_text(fresh_s: float) -> str:
+    """Why an activate failed for want of ``/joint_states``, and what to do."""
+    return ("activate failed: no /joint_states with this robot's joints within "
+            f"measured_posture_timeout_s = {fresh_s:g} s, and require_measured_posture is true "
+            "(starting from a guessed posture could make the body jump); start the driver "
+            "first, or set require_measured_posture false for a body without /joint_states")
