@@ -124,15 +124,16 @@ class MotionNode(ReleasingLifecycleNode):
                 self.get_logger().info(f"{p.name} = {p.value}")
             elif p.name == "publish_tf_targets":
                 self._publish_targets = bool(p.value)
-            with self._lock:
-                control, inputs = self._control, self._inputs
-                if control is None or inputs is None:
-                    continue  # the rest is read at configure
-                if updates.is_agent_param(p.name):
-                    for line in updates.apply_agent_change(control, self._agent, p):
-                        self.get_logger().info(line)
-                elif p.name in updates.LIVE_INPUT_PARAMS:
-                    updates.apply_input_change(self, control, inputs, self._out, p)
+            elif updates.is_agent_param(p.name) or p.name in updates.LIVE_INPUT_PARAMS:
+                with self._lock:
+                    control, inputs = self._control, self._inputs
+                    if control is None or inputs is None:
+                        continue  # read at configure
+                    if updates.is_agent_param(p.name):
+                        for line in updates.apply_agent_change(control, self._agent, p):
+                            self.get_logger().info(line)
+                    else:
+                        updates.apply_input_change(self, control, inputs, self._out, p)
 
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
