@@ -268,7 +268,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="runs of each benchmark, each in a fresh process; every key is their "
                         "median (default 3, 1 with --quick)")
     b.add_argument("--only", metavar="NAMES", default=None,
-                   help="comma-separated benchmarks to run: core, pink, scale, sim, dxl, ros")
+                   help="comma-separated benchmarks to run: core, pink, scale, sim, dxl, ros "
+                        "(latency), ros_node (the node's tick, memory, time to active), "
+                        "ros_characters")
     b.add_argument("--compare", metavar="OLD.json", default=None,
                    help="also print each key's ratio against an earlier --json output")
     b.add_argument("--results", metavar="NEW.json", default=None,

@@ -66,25 +66,20 @@ def _dxl(quick: bool) -> Results:
     return dict(dxl_results(quick))
 
 
-def _ros(quick: bool) -> Results:
-    # each benchmark loads only what it measures
-    from motion_graph.bench.ros_latency import ros_results
-    from motion_graph.demo.ros_demo import ros_available
-
-    why = ros_available()
-    if why is not None:  # a machine without the ROS layer: the other benchmarks still run
-        print(f"      ros skipped: {why}", file=sys.stderr, flush=True)
-        return {}
-    return ros_results(quick)
-
-
 def _ros_skipped() -> bool:
+    # each benchmark loads only what it measures
     from motion_graph.demo.ros_demo import ros_available
 
     why = ros_available()
     if why is not None:  # a machine without the ROS layer: the other benchmarks still run
         print(f"      ros skipped: {why}", file=sys.stderr, flush=True)
     return why is not None
+
+
+def _ros(quick: bool) -> Results:
+    from motion_graph.bench.ros_latency import ros_results
+
+    return {} if _ros_skipped() else ros_results(quick)
 
 
 def _ros_node(quick: bool) -> Results:
