@@ -273,14 +273,22 @@ def test_the_handover_completes_with_two_simulated_people(start_sim) -> None:
     assert sorted(world.bindings["people"]) == ["1", "2"]
     world.choose_person("2")
     assert world.wait_for_state("wave_out", 15.0), world.report()
-    assert world.wait_for_emitted("released", 30.0), world.report()
+    # the object (in the hand) is at the person's hand when it is released: the hand-wrist
+    # distance as this observer saw it in its last second before the event came (a loaded
+    # host delays the event's arrival while the hand already returns)
+    seen: list[tuple[float, float]] = []
+    deadline = time.monotonic() + 30.0
+    while not world.wait_for_emitted("released", 0.02) and time.monotonic() < deadline:
+        wrist = world.frame_position("r_wrist_2", max_age_s=None)
+        if wrist is not None:
+            seen.append((time.monotonic(), world.part_distance("right_hand", wrist)))
+    assert "released" in world.emitted, world.report()
     states = world.states  # (a one-tick state may be missed: /state keeps the last one)
     for a, b in (("greet", "offer"), ("offer", "release")):
         assert states.index(a) < states.index(b), states
-    # the object (in the hand) was at the person's hand when it was released
-    wrist = world.frame_position("r_wrist_2", max_age_s=None)  # (the observer may lag)
-    assert wrist is not None
-    assert world.part_distance("right_hand", wrist) < 0.15, world.report()
+    last_s = time.monotonic() - 1.0
+    recent = [d for t, d in seen if t >= last_s]
+    assert recent and min(recent) < 0.15, (recent, world.report())
     assert world.wait_for_state("done", 5.0), world.report()
     world.choose_person("1")  # turn to the other
     deadline = time.monotonic() + 5.0
