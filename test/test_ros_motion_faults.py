@@ -295,8 +295,10 @@ def test_body_and_motion_node_restarts(tmp_path: Path) -> None:
         t_new = time.time()
         assert spin(30.0, lambda: any(tc > t_new for tc, _ in cmds)), log_text(motion_log)
         tc, q_cmd = next((tc, q) for tc, q in cmds if tc > t_new)
-        q_js = [q for tj, q in js if tj < tc][-1]  # the posture measured when it started
-        assert np.abs(q_cmd - q_js).max() < 0.05, np.abs(q_cmd - q_js).max()
+        # the posture measured when it started: one the probe heard in the second before (it
+        # may hear /joint_states later or earlier than the node did, and the body still moves)
+        off = min(np.abs(q_cmd - q).max() for tj, q in js if tc - 1.0 < tj < tc)
+        assert off < 0.05, off
         assert "starting from the measured /joint_states" in log_text(motion_log)
         assert motion.poll() is None and sim.poll() is None
     finally:
