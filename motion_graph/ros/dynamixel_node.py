@@ -62,7 +62,6 @@ import signal
 import sys
 import threading
 import time
-import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -177,17 +176,11 @@ class DynamixelNode(JointCommandCounters, ReleasingLifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Load the servo config, connect (torque off), start measuring."""
         log = self.get_logger()
-        try:
-            body = self._connect()
-        except MotionGraphError as exc:  # ConfigError carries FILE:LINE, BodyError the port
-            log.error(f"configure failed: {exc}")
-            self._release()
-            return TransitionCallbackReturn.FAILURE
-        except Exception as exc:  # rclpy would swallow it: say what happened first
-            log.error(f"configure failed unexpectedly: {type(exc).__name__}: {exc}\n"
-                      f"{traceback.format_exc()}")
-            self._release()
-            return TransitionCallbackReturn.ERROR
+        # ConfigError carries FILE:LINE, BodyError the port (_connect sets self._body)
+        if (failed := self._configure_step(self._connect, (MotionGraphError,))) is not None:
+            return failed
+        body = self._body
+        assert body is not None
         # Plain publishers: the measured posture and the status matter while inactive too.
         self._joint_pub = self.create_publisher(JointState, "/joint_states", qos.JOINT_STATES)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", qos.EVENTS)
@@ -209,7 +202,8 @@ class DynamixelNode(JointCommandCounters, ReleasingLifecycleNode):
             log.warning(w)
         return TransitionCallbackReturn.SUCCESS
 
-    def _connect(self) -> DynamixelBody:
+    def _connect(self) -> None:
+        """Load the servo config, open the bus (torque off) and take the measured posture."""
         from motion_graph.bodies.dynamixel import DynamixelBody, load_servo_config
 
         path = get_str(self, "config") or str(default_config())
@@ -230,7 +224,6 @@ class DynamixelNode(JointCommandCounters, ReleasingLifecycleNode):
             self._new_command = False
         self._reported_errors = {}
         self._failure = None
-        return body
 
     def _start_loop(self, body: DynamixelBody, rate: float) -> None:
         sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
