@@ -12,7 +12,7 @@ are stored (:meth:`~motion_graph.control.FrameInputs.reads`).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import rclpy
 from rclpy.node import Node
@@ -106,37 +106,29 @@ class MotionInputs:
     def _on_joint_state(self, msg: JointState) -> None:
         control = self.control
         layout = control.robot.layout
-        if layout.has_balls:  # the scalar convention: a ball joint as its twin's hinges
-            self._on_scalar_joint_state(msg)
+        if not layout.has_balls:
+            q = control.measured.q.copy()
+            if self._read_joint_state(msg, control.joint_index, q):
+                control.measure(q, time.monotonic())
             return
-        q = control.measured.q.copy()
-        try:
-            n = joint_state_to_arrays(msg, control.joint_index, q)
-        except MessageError as exc:
-            self.joint_states_rejected += 1
-            self.node.get_logger().warning(f"/joint_states rejected: {exc}",
-                                           throttle_duration_sec=5.0)
-            return
-        if n > 0:
-            control.measure(q, time.monotonic())
-
-    def _on_scalar_joint_state(self, msg: JointState) -> None:
-        control = self.control
-        layout = control.robot.layout
+        # the scalar convention: a ball joint as its twin's hinges
         if self._scalar is None:
             self._scalar = layout.to_scalar(control.measured.q)[0].copy()
             self._scalar_index = {n: i for i, n in enumerate(layout.scalar_names)}
         pos = self._scalar.copy()
+        if self._read_joint_state(msg, self._scalar_index, pos):
+            self._scalar = pos
+            control.measure(layout.from_scalar(pos)[0], time.monotonic())
+
+    def _read_joint_state(self, msg: JointState, index: Mapping[str, int], out: FloatArray) -> bool:
+        """Fill ``out`` from ``msg``; whether it named any joint (a bad message is counted)."""
         try:
-            n = joint_state_to_arrays(msg, self._scalar_index, pos)
+            return joint_state_to_arrays(msg, index, out) > 0
         except MessageError as exc:
             self.joint_states_rejected += 1
             self.node.get_logger().warning(f"/joint_states rejected: {exc}",
                                            throttle_duration_sec=5.0)
-            return
-        if n > 0:
-            self._scalar = pos
-            control.measure(layout.from_scalar(pos)[0], time.monotonic())
+            return False
 
     def _on_event(self, msg: String) -> None:
         name = msg.data.strip()
