@@ -273,6 +273,19 @@ def test_sim_launch_in_a_namespace() -> None:
         "/sim_node", "/person_sim", "/motion_graph"]
 
 
+def test_each_launch_has_one_robot_description_publisher() -> None:
+    """sim_node publishes the URDF in the simulation; on the servo humanoid (whose driver does
+    not) the motion node does; the motion node alone leaves it to the robot's own publisher."""
+    def publishers(file: str) -> list[str]:
+        plan = load_plan(file, {"person": "none"} if file == "sim.launch.yaml" else None)
+        return [n.executable for n in plan.nodes
+                if n.executable == "sim_node" or n.params.get("publish_robot_description")]
+
+    assert publishers("sim.launch.yaml") == ["sim_node"]
+    assert publishers("servo.launch.yaml") == ["motion_node"]
+    assert publishers("motion.launch.yaml") == []
+
+
 # ---------------------------------------------------------------------------- running
 RUN = """\
 launch:
