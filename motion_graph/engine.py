@@ -144,6 +144,22 @@ class MotionEngine:
         self._issue(self.machine.reset(t_s), t_s)
         self._started = True
 
+    def reseed(self, q_measured: FloatArray, t_s: float) -> None:
+        """Continue from the measured posture ``q_measured`` [rad] (the body did not follow).
+
+        The IK's next step starts from it (clipped into the limits) and from rest, and every
+        moving part's trajectory re-plans from where the part really is to where it was
+        going (:meth:`PartMotion.restart_from`), so a held or blocked part is followed, and
+        resumes smoothly when let go, instead of being pulled back along the old plan.
+        """
+        self.q = self.robot.clip(q_measured)
+        self.dq = np.zeros_like(self.q)
+        self.ik.reset_motion()
+        self._refresh_own_parts()
+        for name, motion in self._motions.items():
+            pose = self._part_point(name)
+            motion.restart_from(t_s, pose.p.tolist())
+
     def add_transition_listener(self, fn: Callable[[float, str, str], None]) -> None:
         """Call ``fn(t_s, from_state, to_state)`` on every state change."""
         self._listeners.append(fn)

@@ -69,12 +69,15 @@ def test_hand_match_follows_moving_hand_within_2cm_after_the_delay(character, in
 
 
 def test_hand_match_returns_to_rest_when_the_hand_goes_away(character):
+    """6 s to settle: on the way to rest the forearm slides along the torso at the collision
+    margin and the waist turns to let it pass; the rest point is torso-relative, so it moves
+    while the waist turns back (3 s sufficed without self-collision avoidance)."""
     robot, part_map = character
     person = sweeping_hand(start_s=1.0, sweeps=2)
     log = run_behavior(
         behavior_file("hand_match"),
         person=person,
-        duration_s=person.end_s + 3.0,
+        duration_s=person.end_s + 6.0,
         robot=robot,
         part_map=part_map,
     )

@@ -207,10 +207,12 @@ def test_singular_stretched_arm_gives_finite_output(ik: IkSolver, robot: RobotMo
     assert ik.solve(q, tol_m=TOL_M, max_iters=200).success
 
 
-def test_feed_forward_tracks_a_moving_target(ik: IkSolver, robot: RobotModel) -> None:
+def test_feed_forward_tracks_a_moving_target(robot: RobotModel, part_map: PartMap) -> None:
     """A target moving at v: with feed-forward the lag vanishes; without, it tends to
     v / K for a first-order loop (K = position gain). A step from tick k aims at the
-    target of tick k + 1, p0 + v (k + 1) dt."""
+    target of tick k + 1, p0 + v (k + 1) dt. (The path ends 2 cm from the pelvis, inside
+    the collision influence distance: collision avoidance is off for this test.)"""
+    ik = IkSolver(robot, part_map, IkSettings(collision=False))
     q0 = np.array(ik.part_map.rest_q)
     p0, _ = robot.frame_pose(q0, "r_hand")
     v = np.array([0.0, 0.1, 0.05])

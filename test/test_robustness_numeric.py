@@ -58,7 +58,7 @@ ANY_FLOAT = st.one_of(ANY_FINITE, BAD_FLOATS)
 def pose_part_map(robot: RobotModel) -> PartMap:
     """The character with a full-pose right hand, so orientation tasks are covered too."""
     text = PART_MAP.read_text(encoding="utf-8").replace(
-        "right_hand: {frame: r_hand, task: position}", "right_hand: {frame: r_hand, task: pose}"
+        "right_hand: {frame: r_hand, task: position,", "right_hand: {frame: r_hand, task: pose,"
     )
     assert "task: pose" in text
     return PartMap.from_string(text, robot)

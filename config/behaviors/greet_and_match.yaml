@@ -46,7 +46,7 @@ graph:
       min_radius_m: 0.15
       max_radius_m: 0.54
     # Rest and idle gaze, relative to the torso.
-    - {name: rest_point, type: offset, inputs: {frame: torso}, position: [0.08, -0.22, -0.15]}
+    - {name: rest_point, type: offset, inputs: {frame: torso}, position: [0.08, -0.26, -0.15]}
     - {name: ahead_point, type: offset, inputs: {frame: torso}, position: [1.0, 0.0, 0.55]}
     # Outputs: the targets states refer to.
     - {name: hand_raise, type: output, inputs: {target: wave_center}}

@@ -29,7 +29,7 @@ graph:
       inputs: {target: held_wrist, center: shoulder}
       min_radius_m: 0.15
       max_radius_m: 0.54
-    - {name: rest_point, type: offset, inputs: {frame: torso}, position: [0.08, -0.22, -0.15]}
+    - {name: rest_point, type: offset, inputs: {frame: torso}, position: [0.08, -0.26, -0.15]}
     - {name: ahead_point, type: offset, inputs: {frame: torso}, position: [1.0, 0.0, 0.55]}
     - {name: hand_goal, type: output, inputs: {target: reachable}}
     - {name: look_at_hand, type: output, inputs: {target: person_wrist}}

@@ -3,11 +3,14 @@
 #
 #   version: 1                      format version (must be 1)
 #   robot: <name>                   must equal the URDF's <robot name=...>
-#   parts:                          body part -> {frame: <frame>, task: <kind>[, axis: [x, y, z]]}
+#   parts:                          body part -> {frame: <frame>, task: <kind>[, axis: [x, y, z]]
+#                                   [, priority: <int>]}
 #     task kinds: position  the frame origin follows a target point (3D)
 #                 pose      position + orientation (6D; orientation when the motion asks)
 #                 aim       the frame's unit `axis` (frame coordinates) points at the target (2D)
 #                 none      not an IK task; the frame is only read (e.g. a graph input)
+#     priority: larger = more important (default 0); a task is solved in the null space of
+#               every higher one, equal ones blend by the joint weights; the rest pull is last
 #   rest_posture: {joint: rad}      null-space attractor; unlisted joints 0; inside the limits
 #   joint_weights: {joint: w}       IK cost per joint (> 0, higher = moves less); default 1
 #
@@ -15,10 +18,10 @@
 version: 1
 robot: servo_humanoid
 parts:
-  right_hand: {frame: r_hand, task: position}
-  left_hand: {frame: l_hand, task: position}
+  right_hand: {frame: r_hand, task: position, priority: 2}
+  left_hand: {frame: l_hand, task: position, priority: 2}
   head: {frame: head, task: none}
-  gaze: {frame: gaze, task: aim, axis: [1, 0, 0]}
+  gaze: {frame: gaze, task: aim, axis: [1, 0, 0], priority: 1}
   torso: {frame: torso, task: none}
 rest_posture:
   r_sho_pitch: -0.2

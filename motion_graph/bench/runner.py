@@ -85,8 +85,16 @@ def _scale(quick: bool) -> Results:
     return results
 
 
+def _body(quick: bool) -> Results:
+    # each benchmark loads only what it measures
+    from motion_graph.bench.body_aware import body_aware_results
+
+    return body_aware_results(quick)
+
+
 BENCHMARKS: dict[str, Callable[[bool], Results]] = {
     "core": _core, "pink": _pink, "scale": _scale, "sim": _sim, "dxl": _dxl, "ros": _ros,
+    "body": _body,
 }
 
 

@@ -21,7 +21,15 @@ around its ticks that is not middleware:
   :meth:`commit` are the same two steps for a caller that validates a change first and
   applies it later (a ROS parameter callback, then its post-set callback);
 * **inputs**: an :class:`~motion_graph.control.frame_inputs.InputSource` refills the graph's
-  inputs each tick (frames and people from a TF buffer, or a scripted person).
+  inputs each tick (frames and people from a TF buffer, or a scripted person);
+* **the measured body in the loop**: each tick compares the latest fresh measurement with the
+  command it answers (the previous tick's); when a joint is off by more than its threshold
+  (``reseed_rad``, per joint ``reseed_joint_rad``) the engine re-seeds from the measured
+  posture (:meth:`~motion_graph.engine.MotionEngine.reseed`): the IK continues from where
+  the body is and the trajectories re-plan from where the parts are, so a held or blocked
+  arm is followed, never yanked back, and the hand resumes its task when let go. The
+  tracking error and the re-seeds are counted (:attr:`~BehaviorController.tracking_error_rad`,
+  :attr:`~BehaviorController.reseeds`; the motion node puts them on ``/diagnostics``).
 
 It is not thread-safe: a caller with several threads (the node's control thread and its
 executor) serialises every call with one lock.
@@ -72,6 +80,9 @@ class ControllerSettings:
         hold_after_s: While running, hold when no measurement came for this long [s];
             0: never hold.
         measurement: What the measured postures are called in messages.
+        reseed_rad: A measured joint this far from its command [rad] re-seeds the engine
+            from the measured posture (0: never; the body is then open loop).
+        reseed_joint_rad: Per-joint thresholds [rad] overriding ``reseed_rad``.
     """
 
     period_s: float = 0.005
@@ -79,6 +90,8 @@ class ControllerSettings:
     require_measured: bool = False
     hold_after_s: float = 0.0
     measurement: str = "joint readings"
+    reseed_rad: float = 0.1
+    reseed_joint_rad: tuple[tuple[str, float], ...] = ()
 
 
 def behavior_path(behavior: str | Path) -> Path:
@@ -139,6 +152,13 @@ class BehaviorController:
         self.clock_jumps_back = 0
         self.on_restart: Callable[[StartPosture], None] | None = None
         """Called after every (re)start of the running engine (to republish its state)."""
+        self.reseeds = 0
+        """Re-seeds from the measured posture since the controller was made."""
+        self.tracking_error_rad = 0.0
+        """Largest |measured - commanded| joint angle of the latest tick [rad]."""
+        self.tracking_joint = ""
+        """The joint of :attr:`tracking_error_rad`."""
+        self._threshold = self._thresholds(engine)
         self._staged: MotionEngine | None = None
         self._last_tick_s: float | None = None
         self._listeners: list[Callable[[float, str, str], None]] = []
@@ -245,9 +265,35 @@ class BehaviorController:
         self._last_tick_s = t_s
         if self.inputs is not None:
             self.inputs.fill(engine.inputs, t_s)
+        self._follow_the_body(t_s, mono_s)
         q, dq = engine.tick(t_s, dt)
         self.last_command = np.array(q)
         return q, dq
+
+    def _thresholds(self, engine: MotionEngine) -> FloatArray:
+        names = engine.robot.joint_names
+        th = np.full(len(names), self.settings.reseed_rad if self.settings.reseed_rad > 0.0
+                     else np.inf)
+        for name, value in self.settings.reseed_joint_rad:
+            if name not in names:
+                raise MotionGraphError(f"reseed_joint_rad names {name!r}, which is not a joint; "
+                                       f"joints: {', '.join(names)}")
+            th[names.index(name)] = value if value > 0.0 else np.inf
+        return th
+
+    def _follow_the_body(self, t_s: float, mono_s: float) -> None:
+        """Compare the fresh measurement with the last command; re-seed when it is off."""
+        last = self.last_command
+        m = self.measured
+        if last is None or not m.fresh(mono_s, 10.0 * self.settings.period_s):
+            return
+        err = np.abs(m.q - last)
+        k = int(np.argmax(err))
+        self.tracking_error_rad = float(err[k])
+        self.tracking_joint = self.joint_names[k]
+        if np.any(err > self._threshold):
+            self._engine.reseed(m.q, t_s)
+            self.reseeds += 1
 
     def _hold(self, t_s: float, mono_s: float) -> bool:
         """Whether this tick holds for want of measurements (see the module docstring)."""
@@ -341,6 +387,7 @@ class BehaviorController:
         return True
 
     def _bind(self, engine: MotionEngine) -> None:
+        self._threshold = self._thresholds(engine)
         if self.inputs is not None:
             self.inputs.bind(engine)
 

@@ -103,6 +103,7 @@ def run_behavior(
     realtime: bool = False,
     on_transition: Callable[[float, str, str], None] | None = None,
     progress: Callable[[float], None] | None = None,
+    on_tick: Callable[[float], None] | None = None,
 ) -> RunLog:
     """Run ``behavior`` for ``duration_s`` [s] and return the log.
 
@@ -121,6 +122,7 @@ def run_behavior(
         realtime: Pace the loop to the wall clock (for demos).
         on_transition: Called with ``(t_s, from, to)`` on each state change.
         progress: Called with the fraction done, every tenth of the run.
+        on_tick: Called with the time [s] after each tick's body step (to read the body).
     """
     if robot is None or part_map is None:
         robot, part_map = load_character()
@@ -169,6 +171,8 @@ def run_behavior(
         body.send(q_cmd, dq_cmd)
         body.advance(dt)
         reading = body.read()
+        if on_tick is not None:
+            on_tick(t)
         controller.measure(reading.q, t)
         _record(log, engine, i, t, q_cmd, reading.q, scripted.seen)
         if realtime:

@@ -26,38 +26,49 @@ def task_damping(
     large: bool,
     sq: FloatArray,
     tasks: IntArray,
+    t0: int,
+    t1: int,
     m: int,
+    first: bool,
     par: FloatArray,
     extra: FloatArray,
 ) -> bool:
-    """Each task's extra damping ``λ²`` [m²] into ``extra``.
+    """The extra damping ``λ²`` [m²] of tasks ``t0 .. t1 - 1`` (one level) into ``extra``.
 
     Args:
-        pivots: The Cholesky pivots ``L_kk`` of ``J W⁻¹ Jᵀ + λ0² I`` (m,).
+        pivots: The Cholesky pivots ``L_kk`` of ``J W⁻¹ Jᵀ + λ0² I`` (m,), rows in
+            priority order.
         large: Whether the largest task error is large enough for error damping.
         sq: Each task's squared error [m²].
-        tasks: The task table (first rows in column 3).
-        m: Number of rows.
+        tasks: The task table (first rows in column ``T_ROW``).
+        t0: First task of the level.
+        t1: One past its last task.
+        m: Number of rows of the whole table.
+        first: Whether this is the most important level (exactly uncontrollable rows do
+            not count there, see the module documentation).
         par: Scalar parameters.
         extra: Receives each task's extra ``λ²`` [m²].
 
     Returns:
-        Whether any task has extra damping.
+        Whether any task of the level has extra damping.
     """
     lam0_2, eps2, lm = par[P_LAM0_2], par[P_EPS2], par[P_LM]
     nt = tasks.shape[0]
+    a = tasks[t0, 3]
+    b = tasks[t1, 3] if t1 < nt else m
     # σ² = L_kk² - λ0² grows with the pivot: where the smallest pivot gives σ² >= ε², no
     # row is near-singular (the row loop below would find nothing).
-    mn = pivots[0]
-    for i in range(1, m):
+    mn = pivots[a]
+    for i in range(a + 1, b):
         if pivots[i] < mn:
             mn = pivots[i]
     if not mn * mn - lam0_2 < eps2:
-        for ti in range(nt):
+        for ti in range(t0, t1):
             extra[ti] = lm * sq[ti] if large else 0.0
     else:
-        lmax2, floor2 = par[P_LMAX2], par[P_FLOOR2]
-        for ti in range(nt):
+        lmax2 = par[P_LMAX2]
+        floor2 = par[P_FLOOR2] if first else -1.0
+        for ti in range(t0, t1):
             start = tasks[ti, 3]
             stop = tasks[ti + 1, 3] if ti + 1 < nt else m
             mn = pivots[start]
@@ -69,12 +80,12 @@ def task_damping(
                 for i in range(start, stop):
                     s2 = pivots[i] * pivots[i] - lam0_2
                     if floor2 <= s2 < sigma2:
-                        sigma2 = s2
+                        sigma2 = max(s2, 0.0)
             e = lmax2 * (1.0 - sigma2 / eps2)
             if large:
                 e += lm * sq[ti]
             extra[ti] = e
-    for ti in range(nt):  # noqa: SIM110 (numba compiles loops, not generators in any())
+    for ti in range(t0, t1):  # noqa: SIM110 (numba compiles loops, not generators in any())
         if extra[ti] > 0.0:
             return True
     return False

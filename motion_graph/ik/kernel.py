@@ -8,27 +8,44 @@ is a few thousand multiply-adds, and the call costs a few microseconds. Without 
 with :attr:`IkSettings.compiled` False) the same functions run as plain Python
 (:func:`motion_graph.jit.as_python`).
 
-It is made of small kernels, one concept each: the task rows (:mod:`.tasks`), the damping
-(:mod:`.damping`), the solve (:mod:`.dls`, :mod:`.linalg`) and the limits (:mod:`.limits`).
+It is made of small kernels, one concept each: the task rows (:mod:`.tasks`), the
+self-collision pairs (:mod:`.collision`), the damping (:mod:`.damping`), the prioritised
+solve (:mod:`.dls`, :mod:`.linalg`) and the joint limits (:mod:`.limits`). The step:
 
-Array arguments (``n`` joints, ``m`` task rows, ``t`` tasks; all float64 unless said):
+1. task rows, the pairs within the influence distance and their damper bounds, and every
+   joint's velocity box (position, speed and acceleration limits);
+2. solve the hierarchy (pairs' equalities first, then the task levels, then the rest pull);
+3. hold the joints that left their box at the bound they crossed, make every violated pair
+   bound an equality at the top, and solve again, at most ``P_PASSES`` more times;
+4. clamp into the boxes, integrate, clip into the position limits.
+
+Array arguments (``n`` joints, ``m`` task rows, ``t`` tasks, ``g`` collision bodies, ``c``
+pairs; all float64 unless said):
 
 - ``q`` (n,): posture [rad].
-- ``kin_h`` (parts, 4, 4): homogeneous world poses of the parts; the task frames' rows must
-  be current at ``q``.
+- ``kin_h`` (frames, 4, 4): homogeneous world poses of the kinematics' frames (the parts',
+  then the collision bodies'); the task and collision frames' rows must be current at ``q``.
 - ``jac`` (6, n): world joint Jacobians ``(Jv_O; Jω)`` at ``q`` (Pinocchio's ``data.J``).
 - ``tp``, ``tv``, ``tw`` (slots, 3): target positions [m], velocities [m/s], angular
   velocities [rad/s], by IK slot.
 - ``rot_err`` (t, 3): ``log3(R_des Rᵀ)`` [rad] of each full pose task (other rows unused).
-- ``tasks`` (t, 4) int64: per task ``(code, slot, part row in kin_h, first row)``, codes
-  as :data:`motion_graph.ik.layout.POS`, ``POSE``, ``AIM``; position-only tasks first.
+- ``tasks`` (t, 5) int64: per task ``(code, slot, part row in kin_h, first row, level)``
+  (columns ``T_*`` of :mod:`.layout`), codes ``POS``, ``POSE``, ``AIM``; in row order,
+  levels ascending (0 the most important).
 - ``mask`` (m, n): 1.0 for the joints that move each row's frame.
 - ``triads`` (slots, 3, 3): per slot the aim triad ``(p1, p2, a)`` in frame coordinates.
-- ``vec`` (8, n): the rows named by the ``V_*`` constants (:mod:`.layout`).
-- ``par`` (13,): the scalars named by the ``P_*`` constants (:mod:`.layout`).
-- ``frozen`` (n,) bool: joints frozen at a limit in the last step; updated in place.
+- ``vec`` (N_VEC, n): the rows named by the ``V_*`` constants (:mod:`.layout`).
+- ``par`` (N_PAR,): the scalars named by the ``P_*`` constants (:mod:`.layout`).
+- ``frozen`` (n,) int64: the joints the last step held at a bound of their box (-1 the
+  lower, 1 the upper, 0 free), held again first; receives this step's.
 - ``out`` (2, n): receives ``q_next`` and ``dq``.
 - ``extra`` (t,): receives each task's extra damping ``λ²`` [m²] (0 when none).
+- ``dt``: step length [s]; ``motion`` (3, n): the ``M_*`` rows (the last step's result and
+  velocity, updated; a new start's velocity); ``amax`` (n,): acceleration limits [rad/s²]
+  (inf: none); ``use_acc``: whether they apply.
+- ``geo_row`` (g,) int64, ``geo`` (g, N_GEO), ``geo_sup`` (g, n), ``pairs`` (c, 3) int64:
+  the collision bodies and pairs (:mod:`.collision`); ``dist`` (c,): receives each pair's
+  distance [m]; ``info`` (N_INFO,): receives the ``I_*`` figures.
 """
 
 from __future__ import annotations
@@ -38,31 +55,32 @@ import math
 import numpy as np
 
 from motion_graph.geometry import FloatArray
+from motion_graph.ik.collision import pair_rows
 from motion_graph.ik.dls import dls_solve
 from motion_graph.ik.layout import (
     N_PAR,
+    N_VEC,
     P_KNS,
     P_LAM0_2,
     P_PASSES,
+    PAIR,
+    T_LEVEL,
+    T_ROW,
     V_INV_LIM,
     V_LOWER,
-    V_LOWER_IN,
-    V_NEG_W,
     V_REST,
     V_UPPER,
-    V_UPPER_IN,
     V_WINV,
     BoolArray,
     IntArray,
 )
 from motion_graph.ik.limits import (
-    freeze_pushing,
+    clamp_box,
+    hold_outside,
     integrate_clipped,
-    limit_sides,
-    speed_limit,
-    still_pushing,
-    stop_pushing,
-    warm_start,
+    joint_box,
+    still_held,
+    warm_holds,
 )
 from motion_graph.ik.tasks import task_rows
 from motion_graph.jit import njit
@@ -70,23 +88,54 @@ from motion_graph.jit import njit
 #: Bits of the status :func:`ik_step` returns.
 BAD_Q = 1
 FROZEN_CHANGED = 2
+#: Entries of the step's ``info`` output: the smallest pair distance [m] (inf: no pair),
+#: the pairs whose damper bound is an equality, the pairs within the influence distance,
+#: and the solves made.
+I_MIN_DIST, I_ACTIVE, I_NEAR, I_SOLVES = range(4)
+N_INFO = 4
+#: Rows of the step's ``motion`` state: the posture the last step returned, its velocity,
+#: and the velocity a new start begins from.
+M_LAST_Q, M_LAST_DQ, M_START_DQ = range(3)
 
 
 @njit
-def finish(q: FloatArray, dq: FloatArray, vec: FloatArray, dt: float, q_next: FloatArray) -> int:
-    """Apply the speed limits to ``dq`` (in place) and write the clipped next posture.
+def with_pairs(
+    jm: FloatArray,
+    dx: FloatArray,
+    sq: FloatArray,
+    tasks: IntArray,
+    jc: FloatArray,
+    bc: FloatArray,
+    act: BoolArray,
+    n_act: int,
+) -> tuple[FloatArray, FloatArray, FloatArray, IntArray]:
+    """The system with the active pair rows on top, as the most important level.
 
     Returns:
-        -1 when ``q`` is not finite, else 1 when clipping changed the posture, 0 when not.
+        The stacked Jacobian, rates, squared errors and task table (the tasks' levels one
+        lower, their rows after the pairs').
     """
-    if not speed_limit(dq, vec[V_INV_LIM]):
-        qq = 0.0
-        for j in range(q.shape[0]):
-            qq += q[j] * q[j]
-        if not math.isfinite(qq):
-            return -1
-        dq[:] = 0.0  # defensive: never hand out NaN
-    return integrate_clipped(q, dq, dt, vec[V_LOWER], vec[V_UPPER], q_next)
+    m, n = jm.shape
+    nt = tasks.shape[0]
+    jm2 = np.empty((n_act + m, n))
+    dx2 = np.empty(n_act + m)
+    sq2 = np.zeros(n_act + nt)
+    t2 = np.empty((n_act + nt, tasks.shape[1]), dtype=np.int64)
+    r = 0
+    for c in range(act.shape[0]):
+        if act[c]:
+            jm2[r] = jc[c]
+            dx2[r] = bc[c]
+            t2[r, 0], t2[r, 1], t2[r, 2], t2[r, T_ROW], t2[r, T_LEVEL] = PAIR, c, -1, r, 0
+            r += 1
+    jm2[n_act:] = jm
+    dx2[n_act:] = dx
+    sq2[n_act:] = sq
+    for ti in range(nt):
+        t2[n_act + ti] = tasks[ti]
+        t2[n_act + ti, T_ROW] = tasks[ti, T_ROW] + n_act
+        t2[n_act + ti, T_LEVEL] = tasks[ti, T_LEVEL] + 1
+    return jm2, dx2, sq2, t2
 
 
 @njit
@@ -103,10 +152,19 @@ def ik_step(
     triads: FloatArray,
     vec: FloatArray,
     par: FloatArray,
-    frozen: BoolArray,
+    frozen: IntArray,
     out: FloatArray,
     extra: FloatArray,
     dt: float,
+    motion: FloatArray,
+    amax: FloatArray,
+    use_acc: bool,
+    geo_row: IntArray,
+    geo: FloatArray,
+    geo_sup: FloatArray,
+    pairs: IntArray,
+    dist: FloatArray,
+    info: FloatArray,
 ) -> int:
     """One IK step (see the module documentation for the arguments).
 
@@ -117,7 +175,7 @@ def ik_step(
     n = q.shape[0]
     m = mask.shape[0]
     nt = tasks.shape[0]
-    rest, lower_in, upper_in = vec[V_REST], vec[V_LOWER_IN], vec[V_UPPER_IN]
+    rest = vec[V_REST]
     kns = par[P_KNS]
     z = np.empty(n)  # the null-space pull toward the rest posture [rad/s]
     for j in range(n):
@@ -125,7 +183,6 @@ def ik_step(
     jm = np.empty((m, n))
     dx = np.zeros(m)
     sq = np.zeros(nt)
-    zw = np.empty(n)
     sq_max = 0.0
     if m:
         res = np.empty(m)
@@ -133,68 +190,123 @@ def ik_step(
         sq_max = task_rows(
             kin_h, jac, tp, tv, rot_err, tw, tasks, mask, triads, par, jm, dx, res, sq, err
         )
-        neg_w = vec[V_NEG_W]
-        for j in range(n):
-            zw[j] = z[j] * neg_w[j]
-    else:
-        extra[:] = 0.0
-    y = np.zeros(m)
+    npairs = pairs.shape[0]
+    jc = np.empty((npairs, n))
+    bc = np.empty(npairs)
+    cand = np.empty(npairs, dtype=np.int64)
+    near = 0
+    if npairs:
+        near = pair_rows(kin_h, jac, geo_row, geo, geo_sup, pairs, par, jc, bc, cand, dist)
+    # The acceleration limits start from the last step's velocity when this step continues
+    # from where it ended (to round-off), else from the new start's velocity.
+    cont = True
+    for j in range(n):
+        if not abs(q[j] - motion[M_LAST_Q, j]) <= 1e-9:
+            cont = False
+    dq_prev = motion[M_LAST_DQ] if cont else motion[M_START_DQ]
+    lo = np.empty(n)
+    hi = np.empty(n)
+    joint_box(q, dq_prev, vec, amax, dt, use_acc, lo, hi)
+    lo_pv = lo
+    hi_pv = hi
+    if use_acc and near:  # the boxes without acceleration limits, for joints of a pair
+        lo_pv = np.empty(n)
+        hi_pv = np.empty(n)
+        joint_box(q, dq_prev, vec, amax, dt, False, lo_pv, hi_pv)
+    winv0 = vec[V_WINV]
+    z_free = z.copy()
+    held = np.zeros(n, dtype=np.bool_)
+    f = np.zeros(n)
+    winv = winv0.copy()
+    warm = warm_holds(frozen, lo, hi, held, f, winv, z)
+    act = np.zeros(near, dtype=np.bool_)
+    n_act = 0
+    jm_s, dx_s, sq_s, tasks_s = jm, dx, sq, tasks
+    extra_s = np.zeros(nt)
+    w = np.zeros(m)
     dq = np.empty(n)
-    q_next = out[0]
-    # Warm start: last step's frozen joints that are still at their limit.
-    fz = np.zeros(n, dtype=np.bool_)
-    warm = warm_start(frozen, q, lower_in, upper_in, fz)
-    done = False
-    if warm:
-        z_free = z.copy()
+    solves = 0
+    bad = False
+    for _ in range(int(par[P_PASSES]) + 2):
+        dls_solve(jm_s, winv, f, z, dx_s, sq_s, sq_max, tasks_s, par, w, dq, extra_s)
+        solves += 1
+        total = 0.0
         for j in range(n):
-            if fz[j]:
-                z[j] = 0.0
-        dls_solve(jm, vec, fz, zw, z, dx, sq, sq_max, tasks, par, y, dq, extra)
-        clipped = finish(q, dq, vec, dt, q_next)
-        if clipped < 0:
-            return BAD_Q
-        if not still_pushing(fz, z_free, y, jm, vec[V_WINV], q, lower_in):
-            # A frozen joint would leave its limit: solve from scratch.
+            total += dq[j]
+        if not math.isfinite(total):
+            qq = 0.0
             for j in range(n):
-                if fz[j]:
-                    z[j] = z_free[j]
-                    fz[j] = False
-            warm = False
-        elif clipped == 0:
-            done = True
-    if not done and not warm:
-        dls_solve(jm, vec, fz, zw, z, dx, sq, sq_max, tasks, par, y, dq, extra)
-        clipped = finish(q, dq, vec, dt, q_next)
-        if clipped < 0:
-            return BAD_Q
-        done = clipped == 0
-    if done:
-        out[1] = dq
-    else:
-        # Joints at a limit that the solution pushes further into: freeze them, re-solve.
-        outside = np.empty(n)
-        if limit_sides(q, lower_in, upper_in, outside):
-            grew = False
-            exhausted = True
-            for _ in range(int(par[P_PASSES])):
-                if not freeze_pushing(outside, dq, z, fz):
-                    exhausted = False
-                    break
-                grew = True
-                dls_solve(jm, vec, fz, zw, z, dx, sq, sq_max, tasks, par, y, dq, extra)
-            if exhausted:
-                stop_pushing(outside, dq)
-            if grew and finish(q, dq, vec, dt, q_next) < 0:
+                qq += q[j] * q[j]
+            if not math.isfinite(qq):
                 return BAD_Q
-        inv_dt = 1.0 / dt
-        for j in range(n):
-            out[1, j] = (q_next[j] - q[j]) * inv_dt
+            dq[:] = 0.0  # defensive: never hand out NaN (a zero step, whatever the box)
+            bad = True
+            break
+        if warm:
+            warm = False
+            if not still_held(frozen, z_free, w, jm_s, winv0, lo, hi):
+                # A warm-held joint would stay inside its box now: solve from scratch.
+                held[:] = False
+                f[:] = 0.0
+                winv[:] = winv0
+                z[:] = z_free
+                continue
+        grew = hold_outside(dq, lo, hi, held, f, winv, z)
+        added = False
+        for c in range(near):
+            if act[c]:
+                continue
+            rate = 0.0
+            for j in range(n):
+                rate += jc[c, j] * dq[j]
+            if rate < bc[c] - 1e-12:
+                act[c] = True
+                n_act += 1
+                added = True
+                # Collision avoidance outranks the acceleration limits of the pair's joints.
+                ia, ib = pairs[cand[c], 0], pairs[cand[c], 1]
+                for j in range(n):
+                    if geo_sup[ia, j] > 0.0 or geo_sup[ib, j] > 0.0:
+                        lo[j] = lo_pv[j]
+                        hi[j] = hi_pv[j]
+        if not (grew or added):
+            break
+        if added:
+            jm_s, dx_s, sq_s, tasks_s = with_pairs(jm, dx, sq, tasks, jc[:near], bc[:near],
+                                                   act, n_act)
+            extra_s = np.zeros(n_act + nt)
+            w = np.zeros(n_act + m)
+            held[:] = False  # the boxes changed: hold again from scratch
+            f[:] = 0.0
+            winv[:] = winv0
+            z[:] = z_free
+    for ti in range(nt):
+        extra[ti] = extra_s[ti + n_act]
+    if not bad:
+        clamp_box(dq, lo, hi)
+    q_next = out[0]
+    integrate_clipped(q, dq, dt, vec[V_LOWER], vec[V_UPPER], q_next)
+    inv_dt = 1.0 / dt
+    for j in range(n):
+        out[1, j] = (q_next[j] - q[j]) * inv_dt
+    motion[M_LAST_Q] = q_next
+    motion[M_LAST_DQ] = out[1]
+    dmin = math.inf
+    for c in range(npairs):
+        if dist[c] < dmin:
+            dmin = dist[c]
+    info[I_MIN_DIST] = dmin
+    info[I_ACTIVE] = n_act
+    info[I_NEAR] = near
+    info[I_SOLVES] = solves
     status = 0
     for j in range(n):
-        if frozen[j] != fz[j]:
+        side = 0
+        if held[j] and not bad:
+            side = -1 if f[j] <= lo[j] else 1
+        if frozen[j] != side:
             status = FROZEN_CHANGED
-        frozen[j] = fz[j]
+        frozen[j] = side
     return status
 
 
@@ -219,17 +331,20 @@ def warm_up() -> None:
     n = 2  # with one column, a (6, 1) array would count as row-major too
     jac = np.asfortranarray(np.zeros((6, n)))  # Pinocchio's data.J is column-major
     kin_h = np.tile(np.eye(4), (1, 1, 1))
-    tasks = np.array([[0, 0, 0, 0]], dtype=np.int64)
-    vec = np.zeros((8, n))
-    vec[V_LOWER], vec[V_UPPER] = -1.0, 1.0
-    vec[V_LOWER_IN], vec[V_UPPER_IN], vec[V_WINV] = -1.0, 1.0, 1.0
+    tasks = np.array([[0, 0, 0, 0, 0]], dtype=np.int64)
+    vec = np.zeros((N_VEC, n))
+    vec[V_LOWER], vec[V_UPPER], vec[V_WINV], vec[V_INV_LIM] = -1.0, 1.0, 1.0, 1.0
     par = np.zeros(N_PAR)
     par[P_LAM0_2], par[P_PASSES] = 1e-6, 1.0
     t3 = np.zeros((1, 3))
     mask, triads = np.ones((3, n)), np.zeros((1, 3, 3))
+    geo = np.zeros((2, 22))
+    geo[:, 0], geo[:, 5], geo[:, 10], geo[:, 15] = 1.0, 1.0, 1.0, 1.0
     ik_step(
         np.zeros(n), kin_h, jac, t3, t3, t3, t3, tasks, mask, triads, vec, par,
-        np.zeros(n, dtype=np.bool_), np.empty((2, n)), np.zeros(1), 0.01,
+        np.zeros(n, dtype=np.int64), np.empty((2, n)), np.zeros(1), 0.01, np.zeros((3, n)),
+        np.full(n, np.inf), True, np.array([0, -1], dtype=np.int64), geo, np.ones((2, n)),
+        np.array([[0, 1, 0]], dtype=np.int64), np.zeros(1), np.zeros(N_INFO),
     )  # fmt: skip
     task_rows(
         kin_h, jac, t3, t3, t3, t3, tasks, mask, triads, par, np.zeros((3, n)), np.zeros(3),

@@ -1,22 +1,31 @@
-"""The IK's limits: joint speed, joint position, and joints frozen at a position limit.
+"""The IK's joint limits: one velocity box per joint, and the joints held at its bounds.
 
-Each limit is a small compiled kernel that :func:`motion_graph.ik.kernel.ik_step` applies:
+Each limit is a small compiled kernel that :func:`motion_graph.ik.kernel.ik_step` applies.
+Every limit on a joint becomes a bound on its velocity in this step, ``lo_j <= dq_j <=
+hi_j`` [rad/s] (:func:`joint_box`):
 
-- :func:`speed_limit`: the step is scaled down uniformly so that no joint exceeds its
-  speed limit (the URDF velocity limit times :attr:`IkSettings.velocity_scale`, and
-  :attr:`IkSettings.max_joint_step_rad` per step).
-- :func:`integrate_clipped`: the next posture ``q + dq dt``, clipped into the position
-  limits.
-- Freezing: a joint at a limit whose solution pushes further into it is frozen for the step
-  (its column removed, i.e. its inverse weight set to 0, and its null-space pull dropped)
-  and the system is solved again (:func:`limit_sides`, :func:`freeze_pushing`). The next
-  step starts from that frozen set, the joints still at a limit (:func:`warm_start`), and
-  solves once, unless a free joint is then clipped at a limit (it freezes more) or a frozen
-  joint's gradient points away from its limit (:func:`still_pushing`; it solves from
-  scratch).
+- position: ``q + dq dt`` stays inside ``[lower, upper]`` (a joint within
+  :attr:`IkSettings.limit_margin_rad` of a limit counts as at it: no velocity into it);
+- speed: ``|dq| <=`` the URDF velocity limit times :attr:`IkSettings.velocity_scale`, and
+  :attr:`IkSettings.max_joint_step_rad` per step;
+- acceleration (when the step has acceleration limits ``a``, :mod:`motion_graph.ik.dynamics`):
+  ``|dq - dq_prev| <= a dt``, and the speed toward a position limit at most
+  ``sqrt(2 a d)`` at a distance ``d`` from it, so the joint can still stop there. When the
+  acceleration bound and the position and speed bounds exclude each other (a limit reached
+  faster than the joint can brake), the position and speed bounds win.
 
-"At a limit" means within :attr:`IkSettings.limit_margin_rad` of it (``lower_in``,
-``upper_in``).
+The step first solves without bounds; a joint whose solution leaves its box is *held* at
+the bound it crossed (its velocity fixed there, its column taken out of the solve: inverse
+weight 0, null-space pull dropped), and the others solve again for what is left of the
+tasks (:func:`hold_outside`): the saturation-in-the-null-space scheme, so a joint at its
+limit does not drag the hand off its path while other joints can make up for it. A joint
+at a position limit that the solution pushes further into is held at zero velocity (frozen).
+The next step holds the same joints from the start (:func:`warm_holds`) and solves again
+only when one of them would now stay inside its box (:func:`still_held`) or another
+leaves its own. After :attr:`IkSettings.max_limit_passes` passes, what is still outside
+is clamped
+(:func:`clamp_box`); the next posture is clipped into the position limits for round-off
+(:func:`integrate_clipped`).
 """
 
 from __future__ import annotations
@@ -24,40 +33,169 @@ from __future__ import annotations
 import math
 
 from motion_graph.geometry import FloatArray
-from motion_graph.ik.layout import BoolArray
+from motion_graph.ik.layout import (
+    V_INV_LIM,
+    V_LOWER,
+    V_LOWER_IN,
+    V_UPPER,
+    V_UPPER_IN,
+    BoolArray,
+    IntArray,
+)
 from motion_graph.jit import njit
 
 
 @njit
-def speed_limit(dq: FloatArray, inv_lim: FloatArray) -> bool:
-    """Scale ``dq`` [rad/s] in place so that ``|dq_j| inv_lim_j <= 1`` for every joint.
+def joint_box(
+    q: FloatArray,
+    dq_prev: FloatArray,
+    vec: FloatArray,
+    amax: FloatArray,
+    dt: float,
+    use_acc: bool,
+    lo: FloatArray,
+    hi: FloatArray,
+) -> None:
+    """Each joint's velocity bounds for this step [rad/s] into ``lo`` and ``hi``.
 
     Args:
-        dq: Joint velocity [rad/s], scaled in place.
-        inv_lim: Per joint, the inverse of its speed limit [s/rad].
+        q: The posture [rad], inside the limits.
+        dq_prev: The last step's joint velocity [rad/s].
+        vec: The per-joint vectors (``V_*``; ``V_INV_LIM`` set for ``dt``).
+        amax: Per joint, the acceleration limit [rad/s²] (inf: none).
+        dt: Step length [s].
+        use_acc: Whether the acceleration limits apply this step.
+        lo: Receives the lower bounds.
+        hi: Receives the upper bounds.
+    """
+    lower, upper, inv_lim = vec[V_LOWER], vec[V_UPPER], vec[V_INV_LIM]
+    lower_in, upper_in = vec[V_LOWER_IN], vec[V_UPPER_IN]
+    inv_dt = 1.0 / dt
+    for j in range(q.shape[0]):
+        vlim = 1.0 / inv_lim[j]
+        dl = q[j] - lower[j]
+        du = upper[j] - q[j]
+        lo_j = max(-vlim, -dl * inv_dt) if q[j] > lower_in[j] else 0.0  # at the limit: 0
+        hi_j = min(vlim, du * inv_dt) if q[j] < upper_in[j] else 0.0
+        a = amax[j]
+        if use_acc and a < math.inf:
+            lo_j = max(lo_j, -math.sqrt(2.0 * a * max(dl, 0.0)))  # can still brake
+            hi_j = min(hi_j, math.sqrt(2.0 * a * max(du, 0.0)))
+            alo = dq_prev[j] - a * dt
+            ahi = dq_prev[j] + a * dt
+            lo_j, hi_j = min(max(alo, lo_j), hi_j), min(max(ahi, lo_j), hi_j)
+        lo[j] = lo_j
+        hi[j] = hi_j
+
+
+@njit
+def hold_outside(
+    dq: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    held: BoolArray,
+    f: FloatArray,
+    winv: FloatArray,
+    z: FloatArray,
+) -> bool:
+    """Hold the free joints whose ``dq`` left their box at the bound they crossed.
+
+    A held joint gets ``f_j`` = that bound, inverse weight 0 and no null-space pull.
 
     Returns:
-        False when ``dq`` is not finite (then it is left unchanged).
+        Whether any joint was newly held.
     """
-    n = dq.shape[0]
-    total = 0.0
-    hi = dq[0] * inv_lim[0]
-    lo = hi
-    for j in range(n):  # signed speed ratios; the largest magnitude scales the step
-        s = dq[j] * inv_lim[j]
-        total += s
-        if s > hi:
-            hi = s
-        if s < lo:
-            lo = s
-    if not math.isfinite(total):
-        return False
-    ratio = hi if hi > -lo else -lo
-    if ratio > 1.0:
-        k = 1.0 / ratio
-        for j in range(n):
-            dq[j] *= k
+    grew = False
+    for j in range(dq.shape[0]):
+        if held[j]:
+            continue
+        v = dq[j]
+        if v < lo[j] - 1e-12 * (1.0 + abs(lo[j])):
+            f[j] = lo[j]
+        elif v > hi[j] + 1e-12 * (1.0 + abs(hi[j])):
+            f[j] = hi[j]
+        else:
+            continue
+        held[j] = True
+        winv[j] = 0.0
+        z[j] = 0.0
+        grew = True
+    return grew
+
+
+@njit
+def warm_holds(
+    side: IntArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    held: BoolArray,
+    f: FloatArray,
+    winv: FloatArray,
+    z: FloatArray,
+) -> bool:
+    """Hold again the joints the last step held (``side`` -1: at ``lo``, 1: at ``hi``).
+
+    Saves a solve per step while a joint stays at a limit; :func:`still_held` checks
+    afterwards that each would still leave its box.
+
+    Returns:
+        Whether any joint is held.
+    """
+    warm = False
+    for j in range(side.shape[0]):
+        if side[j] != 0:
+            f[j] = lo[j] if side[j] < 0 else hi[j]
+            held[j] = True
+            winv[j] = 0.0
+            z[j] = 0.0
+            warm = True
+    return warm
+
+
+@njit
+def still_held(
+    side: IntArray,
+    z_free: FloatArray,
+    w: FloatArray,
+    jm: FloatArray,
+    winv: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+) -> bool:
+    """Whether every warm-held joint, given its column back, would still cross its bound.
+
+    With the other joints' solution fixed, joint ``j`` would move at
+    ``z_j + W⁻¹_j J_jᵀ w`` (the gradient of the least-squares objective at the held
+    solution). When that lies inside its box, the joint must not stay held.
+
+    Args:
+        side: The warm holds (-1 at ``lo``, 1 at ``hi``, 0 none).
+        z_free: The null-space pull before holding [rad/s].
+        w: The solve's ``w`` (:func:`motion_graph.ik.dls.dls_solve`).
+        jm: The solved Jacobian (rows of ``w``).
+        winv: The inverse joint weights (unheld).
+        lo: The lower bounds [rad/s].
+        hi: The upper bounds [rad/s].
+    """
+    m = jm.shape[0]
+    for j in range(side.shape[0]):
+        if side[j] == 0:
+            continue
+        v = z_free[j]
+        g = 0.0
+        for i in range(m):
+            g += w[i] * jm[i, j]
+        v += winv[j] * g
+        if (v >= lo[j]) if side[j] < 0 else (v <= hi[j]):
+            return False
     return True
+
+
+@njit
+def clamp_box(dq: FloatArray, lo: FloatArray, hi: FloatArray) -> None:
+    """Clamp ``dq`` [rad/s] into the box, in place."""
+    for j in range(dq.shape[0]):
+        dq[j] = min(max(dq[j], lo[j]), hi[j])
 
 
 @njit
@@ -82,103 +220,3 @@ def integrate_clipped(
         if x != raw:
             clipped = 1
     return clipped
-
-
-@njit
-def warm_start(
-    frozen: BoolArray, q: FloatArray, lower_in: FloatArray, upper_in: FloatArray, fz: BoolArray
-) -> bool:
-    """Freeze in ``fz`` the joints of the last step's ``frozen`` set still at a limit.
-
-    Returns:
-        Whether any joint is frozen.
-    """
-    warm = False
-    for j in range(q.shape[0]):
-        if frozen[j] and not lower_in[j] < q[j] < upper_in[j]:
-            fz[j] = True
-            warm = True
-    return warm
-
-
-@njit
-def still_pushing(
-    fz: BoolArray,
-    z_free: FloatArray,
-    y: FloatArray,
-    jm: FloatArray,
-    winv: FloatArray,
-    q: FloatArray,
-    lower_in: FloatArray,
-) -> bool:
-    """Whether every frozen joint, given its weight back, would push into its limit.
-
-    With the other joints' solution fixed, joint ``j`` would move at
-    ``z_j + W⁻¹_j J_jᵀ y`` (the gradient of the least-squares objective at the frozen
-    solution, the sign of its multiplier). When that points away from the limit, the
-    joint must not stay frozen.
-
-    Args:
-        fz: The frozen joints.
-        z_free: The null-space pull before freezing [rad/s].
-        y: The solve's ``y`` (:func:`motion_graph.ik.dls.dls_solve`).
-        jm: The task Jacobian (m, n).
-        winv: The inverse joint weights.
-        q: The posture [rad].
-        lower_in: The lower limits minus the margin [rad] (a joint at or below is at its
-            lower limit; else at its upper one).
-    """
-    m = jm.shape[0]
-    for j in range(q.shape[0]):
-        if not fz[j]:
-            continue
-        v = z_free[j]
-        if m:
-            g = 0.0
-            for i in range(m):
-                g += y[i] * jm[i, j]
-            v += winv[j] * g
-        if (v >= 0.0) if q[j] <= lower_in[j] else (v <= 0.0):
-            return False
-    return True
-
-
-@njit
-def limit_sides(
-    q: FloatArray, lower_in: FloatArray, upper_in: FloatArray, outside: FloatArray
-) -> bool:
-    """Per joint, how far ``q`` is past its limit into ``outside`` (< 0 below, > 0 above).
-
-    Returns:
-        Whether any joint is at a limit.
-    """
-    at_limit = False
-    for j in range(q.shape[0]):
-        outside[j] = q[j] - min(max(q[j], lower_in[j]), upper_in[j])
-        if outside[j] != 0.0:
-            at_limit = True
-    return at_limit
-
-
-@njit
-def freeze_pushing(outside: FloatArray, dq: FloatArray, z: FloatArray, fz: BoolArray) -> bool:
-    """Freeze the joints at a limit that ``dq`` pushes further into (their pull dropped).
-
-    Returns:
-        Whether any joint was pushing.
-    """
-    push = False
-    for j in range(dq.shape[0]):
-        if outside[j] * dq[j] > 0.0:
-            z[j] = 0.0
-            fz[j] = True
-            push = True
-    return push
-
-
-@njit
-def stop_pushing(outside: FloatArray, dq: FloatArray) -> None:
-    """Zero the velocity of the joints that still push into their limit."""
-    for j in range(dq.shape[0]):
-        if outside[j] * dq[j] > 0.0:
-            dq[j] = 0.0

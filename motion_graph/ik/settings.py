@@ -33,6 +33,17 @@ class IkSettings:
         max_limit_passes: Most re-solves per step after freezing joints at limits.
         min_aim_distance_m: Aim targets closer than this to the frame [m] are ignored for
             the step (the direction is undefined there).
+        collision: Keep the links that can touch apart (self-collision avoidance in the
+            step, :mod:`motion_graph.ik.collision`), from the URDF's collision geometry.
+        collision_margin_m: Smallest distance kept between two such links [m] (``d_s``).
+        collision_influence_m: Pairs closer than this [m] (``d_i``) are constrained.
+        collision_gain: Velocity-damper gain ``k`` [1/s]: two links approach at most at
+            ``k (d - d_s)``.
+        effort_fraction: Share ``η`` of each joint's free torque (effort limit minus the
+            gravity load) the IK may ask of it for acceleration (0 = no acceleration
+            limits; :mod:`motion_graph.ik.dynamics`).
+        dynamics_refresh_rad: The acceleration limits are recomputed when a joint moved
+            more than this [rad].
         compiled: Run each step compiled (:mod:`motion_graph.ik.kernel`) when numba is
             available; False runs the same functions as plain Python. Both give the same
             results to round-off; the compiled step is about a hundred times faster.
@@ -51,6 +62,12 @@ class IkSettings:
     limit_margin_rad: float = 1e-6
     max_limit_passes: int = 4
     min_aim_distance_m: float = 0.02
+    collision: bool = True
+    collision_margin_m: float = 0.02
+    collision_influence_m: float = 0.06
+    collision_gain: float = 8.0
+    effort_fraction: float = 0.5
+    dynamics_refresh_rad: float = 0.05
     compiled: bool = True
 
     def __post_init__(self) -> None:
@@ -65,12 +82,21 @@ class IkSettings:
                 "error_damping",
                 "nullspace_gain",
                 "limit_margin_rad",
+                "effort_fraction",
+                "dynamics_refresh_rad",
+                "collision_margin_m",
             )
             if value < 0.0 or (value == 0.0 and not non_negative):
                 rule = ">= 0" if non_negative else "> 0"
                 raise ConfigError("IkSettings", 0, f"{f.name} must be {rule}, got {value}")
         if self.velocity_scale > 1.0:
             raise ConfigError("IkSettings", 0, "velocity_scale must be in (0, 1]")
+        if self.effort_fraction > 1.0:
+            raise ConfigError("IkSettings", 0, "effort_fraction must be in [0, 1]")
+        if self.collision_influence_m <= self.collision_margin_m:
+            raise ConfigError(
+                "IkSettings", 0, "collision_influence_m must be larger than collision_margin_m"
+            )
 
 
 @dataclass(frozen=True)

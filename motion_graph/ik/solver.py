@@ -74,6 +74,7 @@ from numpy.typing import ArrayLike
 
 from motion_graph.errors import ConfigError
 from motion_graph.geometry import FloatArray
+from motion_graph.ik import kernel
 from motion_graph.ik.kernel import BAD_Q, FROZEN_CHANGED
 from motion_graph.ik.settings import IkResult, IkSettings
 from motion_graph.ik.targets import IkTargetError, IkTargets
@@ -97,7 +98,8 @@ class IkSolver:
         part_map: The part map.
         settings: The settings.
         targets: The solver's own target container, used when ``step`` gets no targets.
-        last_frozen: Joints frozen at a limit in the last step.
+        last_frozen: Joints held at a bound of their velocity box in the last step (a
+            position limit, the speed or the acceleration limit).
     """
 
     def __init__(
@@ -146,7 +148,11 @@ class IkSolver:
 
     # ------------------------------------------------------------------------------ step
     def step(
-        self, q: ArrayLike, targets: IkTargets | None = None, dt_s: float = 0.01
+        self,
+        q: ArrayLike,
+        targets: IkTargets | None = None,
+        dt_s: float = 0.01,
+        acceleration_limits: bool = True,
     ) -> tuple[FloatArray, FloatArray]:
         """Advance the posture by one IK step.
 
@@ -154,6 +160,11 @@ class IkSolver:
             q: Current posture [rad], shape (nq,).
             targets: Targets to track; the solver's own :attr:`targets` when None.
             dt_s: Step length [s] (the control period).
+            acceleration_limits: Limit each joint's change of velocity
+                (:mod:`motion_graph.ik.dynamics`); :meth:`solve` turns them off. The change
+                is from the last step's velocity when ``q`` is the posture the last step
+                returned (the step continues), else from the velocity given to
+                :meth:`reset_motion` (zero unless set: a new start is from rest).
 
         Returns:
             ``(q_next, dq)``: next posture [rad], inside the limits, and the joint velocity
@@ -177,9 +188,13 @@ class IkSolver:
             w.set_step_length(dt_s)
         out = np.empty((2, w.n))
         kin = w.kin
+        use_acc = acceleration_limits and w.accel.enabled
+        amax = w.accel.at(qa) if use_acc else w.accel.amax
+        cm = w.collision
         status = w.step(
             qa, kin.poses, kin.jacobians, t.p, t.v, lay.rot_err, t.w, lay.tasks, lay.mask,
-            w.triads, w.vec, w.par, w.frozen, out, lay.extra, dt_s,
+            w.triads, w.vec, w.par, w.frozen, out, lay.extra, dt_s, w.motion, amax, use_acc,
+            w.geo_row, cm.geo, cm.support, cm.pairs, w.dist, w.info,
         )  # fmt: skip
         if status & BAD_Q:
             raise IkTargetError("q contains non-finite values")
@@ -188,6 +203,41 @@ class IkSolver:
         self.last_frozen = w.frozen_names
         w.stepped = lay
         return out[0], out[1]
+
+    def reset_motion(self, dq: ArrayLike | None = None) -> None:
+        """Set the velocity [rad/s] a new start's acceleration limits start from (zero).
+
+        A step from any posture but the one the last step returned is a new start (a
+        restart, a re-seed from the measured posture); it starts from this velocity, e.g.
+        the body's measured one.
+        """
+        w = self._work
+        w.motion[kernel.M_START_DQ] = 0.0 if dq is None else np.asarray(dq, dtype=np.float64)
+        w.motion[kernel.M_LAST_Q] = np.nan
+
+    @property
+    def collision_pairs(self) -> tuple[tuple[str, str], ...]:
+        """The link pairs kept apart (empty with ``collision`` off)."""
+        return self._work.collision.pair_links
+
+    @property
+    def last_collision(self) -> tuple[float, int, int]:
+        """``(smallest pair distance [m], pairs held at their bound, pairs near)``.
+
+        Of the last step (inf, 0, 0 without pairs); distances of pairs far apart are lower
+        bounds.
+        """
+        info = self._work.info
+        return (float(info[kernel.I_MIN_DIST]), int(info[kernel.I_ACTIVE]),
+                int(info[kernel.I_NEAR]))
+
+    @property
+    def last_pair_distances(self) -> FloatArray:
+        """Each pair's distance in the last step [m].
+
+        A copy, in the order of :attr:`collision_pairs`; pairs far apart get a lower bound.
+        """
+        return self._work.dist.copy()
 
     # ----------------------------------------------------------------------- diagnostics
     def _check_q(self, q: ArrayLike) -> FloatArray:
@@ -311,7 +361,7 @@ class IkSolver:
                 best_cost, stall = cost, 0
                 it = 0
                 while it < max_iters and not (err_m <= tol_m and err_rad <= tol_rad):
-                    q, _ = self.step(q, t, dt)
+                    q, _ = self.step(q, t, dt, acceleration_limits=False)
                     it += 1
                     err_m, err_rad = self._errors(q, t)  # kinematics kept for the next step
                     cost = err_m + scale * err_rad
@@ -375,5 +425,5 @@ class IkSolver:
             kin.at(self._check_q(q))
         kin.place_all()
         w = self._work
-        np.copyto(w.part_h, kin.poses)
+        np.copyto(w.part_h, w.part_poses)
         return w.part_p, w.part_r

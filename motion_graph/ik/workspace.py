@@ -17,6 +17,12 @@ import pinocchio as pin
 from motion_graph import jit
 from motion_graph.geometry import FloatArray, log3
 from motion_graph.ik import kernel, layout
+from motion_graph.ik.collision_model import (
+    CollisionModel,
+    build_collision_model,
+    empty_collision_model,
+)
+from motion_graph.ik.dynamics import AccelerationLimits
 from motion_graph.ik.kinematics import Kinematics
 from motion_graph.ik.layout import Layout
 from motion_graph.ik.settings import IkSettings
@@ -54,6 +60,9 @@ def pack_settings(settings: IkSettings) -> FloatArray:
     # Weighted singular values below 1e-3 λ0 [m] count as exactly uncontrollable.
     par[layout.P_FLOOR2] = (1e-3 * s.damping) ** 2
     par[layout.P_PASSES] = s.max_limit_passes
+    par[layout.P_MARGIN] = s.collision_margin_m
+    par[layout.P_INFLUENCE] = s.collision_influence_m
+    par[layout.P_DAMPER] = s.collision_gain
     return par
 
 
@@ -67,13 +76,19 @@ class Workspace:
         settings: The solver's settings.
 
     Attributes:
-        vec: The per-joint vectors (8, n) (``V_*`` rows).
+        vec: The per-joint vectors (``N_VEC``, n) (``V_*`` rows).
         par: The scalar parameters (``P_*``).
         triads: Per IK slot, the aim triad (slots, 3, 3).
-        frozen: The joints frozen at a limit in the last step (n,) bool.
+        frozen: The joints held at a bound in the last step (n,): -1 lower, 1 upper, 0 free.
         frozen_names: Their names.
-        kin: The kinematics.
+        kin: The kinematics (the part frames, then the collision bodies' own frames).
         compiled: Whether the step runs compiled.
+        collision: The collision bodies and pairs.
+        motion: The step's motion state (3, n): the last result [rad] and velocity [rad/s],
+            a new start's velocity (``M_*`` rows of :mod:`motion_graph.ik.kernel`).
+        accel: The acceleration limits.
+        dist: Each pair's distance in the last step [m].
+        info: The last step's ``I_*`` figures (:mod:`motion_graph.ik.kernel`).
     """
 
     def __init__(
@@ -87,7 +102,7 @@ class Workspace:
         lower, upper = np.array(robot.lower), np.array(robot.upper)
         weights = np.array(part_map.weights)
         self._inv_vmax = 1.0 / (np.array(robot.velocity_limit) * s.velocity_scale)
-        self.vec = np.zeros((8, n))
+        self.vec = np.zeros((layout.N_VEC, n))
         self.vec[layout.V_REST] = part_map.rest_q
         self.vec[layout.V_WINV] = 1.0 / weights
         self.vec[layout.V_NEG_W] = -weights
@@ -103,13 +118,36 @@ class Workspace:
         self.triads = np.array([aim_triad(sp.axis) for sp in specs], dtype=np.float64).reshape(
             -1, 3, 3
         )
-        self.frozen = np.zeros(n, dtype=np.bool_)
+        self.frozen = np.zeros(n, dtype=np.int64)
         self.frozen_names: tuple[str, ...] = ()
         part_names = tuple(part_map.parts)
-        self.kin = Kinematics(robot.model, tuple(sp.frame_id for sp in part_map.parts.values()))
+        part_frames = tuple(sp.frame_id for sp in part_map.parts.values())
+        self.collision: CollisionModel = (
+            build_collision_model(robot, part_frames, s.collision_influence_m) if s.collision
+            else empty_collision_model(robot.model.nv)
+        )  # fmt: skip
+        cm = self.collision
+        extra = tuple(dict.fromkeys(f for f in cm.frame_ids if f >= 0 and f not in part_frames))
+        frames = part_frames + extra
+        self.kin = Kinematics(robot.model, frames)
+        self.geo_row = np.array(
+            [frames.index(f) if f >= 0 else -1 for f in cm.frame_ids], dtype=np.int64
+        )
+        #: ``(frame id, row)`` of every frame the collision bodies are placed from.
+        self._coll_rows = tuple(
+            dict.fromkeys((f, frames.index(f)) for f in cm.frame_ids if f >= 0)
+        )
+        self.dist = np.full(cm.n_pairs, math.inf)
+        self.info = np.zeros(kernel.N_INFO)
+        self.info[kernel.I_MIN_DIST] = math.inf
+        self.motion = np.zeros((3, n))
+        self.motion[kernel.M_LAST_Q] = np.nan  # the first step is a new start
+        self.accel = AccelerationLimits(robot, s.effort_fraction, s.dynamics_refresh_rad)
+        self._priorities = tuple(sp.priority for sp in specs)
+        self._k_parts = len(part_frames)
         #: Part poses (parts, 4, 4) handed out by ``part_pose_arrays`` (a copy of the
         #: kinematics' own), and views of their positions and rotations.
-        self.part_h = np.zeros_like(self.kin.poses)
+        self.part_h = np.zeros((len(part_frames), 4, 4))
         self.part_p = self.part_h[:, :3, 3]
         self.part_r = self.part_h[:, :3, :3]
         self._frame_ids = tuple(sp.frame_id for sp in specs)
@@ -127,7 +165,15 @@ class Workspace:
             kernel.warm_up()
 
     def _new_layout(self, targets: IkTargets) -> Layout:
-        return Layout(targets, self._frame_ids, self._slot_part, self._support)
+        lay = Layout(targets, self._frame_ids, self._slot_part, self._support, self._priorities)
+        if self._coll_rows:  # the step places the collision bodies' frames too
+            lay.frame_rows = tuple(dict.fromkeys(lay.frame_rows + self._coll_rows))
+        return lay
+
+    @property
+    def part_poses(self) -> FloatArray:
+        """The parts' rows of the kinematics' poses (parts, 4, 4) (a view)."""
+        return self.kin.poses[: self._k_parts]
 
     def layout_for(self, targets: IkTargets) -> Layout:
         """The layout of the targets' activation state (made again when it changed)."""

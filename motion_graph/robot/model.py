@@ -71,6 +71,8 @@ class RobotModel:
         frame_names: Every frame name (links, joints, fixed-joint tip frames).
         base_position: World position of the root link [m].
         base_rotation: World orientation of the root link, shape (3, 3).
+        urdf_xml: The URDF text the model was built from (its collision geometry is read
+            from it), None for a model built otherwise.
     """
 
     def __init__(
@@ -96,6 +98,7 @@ class RobotModel:
                 invalid.
         """
         self.source = source
+        self.urdf_xml: str | None = None
         self.model: Any = pin.Model(model)
         self.name: str = str(self.model.name)
         self._check_joints()
@@ -191,7 +194,9 @@ class RobotModel:
             model = pin.buildModelFromXML(xml)
         except (RuntimeError, ValueError) as exc:
             raise RobotModelError(f"{source}: invalid URDF: {exc}") from exc
-        return cls(model, source=source, base_position=base_position, base_rotation=base_rotation)
+        robot = cls(model, source=source, base_position=base_position, base_rotation=base_rotation)
+        robot.urdf_xml = xml
+        return robot
 
     def _check_joints(self) -> None:
         m = self.model

@@ -8,6 +8,7 @@ A part map is a YAML file, ``config/part_maps/<robot>.yaml``::
       right_hand: {frame: r_hand, task: position}
       gaze: {frame: gaze, task: aim, axis: [1, 0, 0]}
       torso: {frame: torso, task: none}
+      # optional per part: priority: <int> (default 0); see below
     rest_posture: {r_elbow: 0.3}    # optional, joint -> [rad]; other joints 0 (or the limit
                                     # nearest 0); must be inside the joint limits
     joint_weights: {waist_yaw: 4}   # optional, joint -> IK cost (> 0; higher = moves less);
@@ -20,6 +21,13 @@ Task kinds (:class:`TaskKind`):
 - ``aim``: the unit vector ``axis`` (in the frame's own coordinates, required) points at
   the target point (2 rows).
 - ``none``: not an IK task; the part's frame is only read, e.g. as a graph input.
+
+Priorities: ``priority`` (an integer, default 0; larger = more important) orders the tasks
+into levels. Tasks of one level blend by the joint weights, as one weighted least squares;
+a level is solved only in the null space of every more important level, so a task out of
+reach (a gaze target behind the character) cannot pull a more important one (the hand) off
+its target. The rest-posture pull is below every level. The shipped part maps put the hands
+(2) above the head and gaze (1).
 
 Every problem is reported as a :class:`~motion_graph.errors.ConfigError` with ``file:line``
 (read with :mod:`motion_graph.config_yaml`).
@@ -64,6 +72,8 @@ class PartSpec:
         task: How IK drives the part.
         axis: Unit aim axis in the frame's coordinates for ``aim`` tasks, else None.
         line: Line of the part in the file (1-based; 0 when not from a file).
+        priority: Task priority (larger = more important; tasks of a lower priority are
+            solved in the null space of higher ones).
     """
 
     name: str
@@ -72,6 +82,7 @@ class PartSpec:
     task: TaskKind
     axis: tuple[float, float, float] | None = None
     line: int = 0
+    priority: int = 0
 
 
 class PartMap:
@@ -166,7 +177,7 @@ class PartMap:
 # --------------------------------------------------------------------------------- parsing
 _TOP_KEYS = ("version", "robot", "mount", "parts", "rest_posture", "joint_weights")
 """``mount`` (the base pose in the world) is read before the robot exists: see loading.py."""
-_PART_KEYS = ("frame", "task", "axis")
+_PART_KEYS = ("frame", "task", "axis", "priority")
 _EXPECTED = "expected version, robot, parts"
 
 
@@ -263,6 +274,21 @@ def _parts(node: ConfigMap, robot: RobotModel) -> dict[str, PartSpec]:
             raise fields.error(
                 "axis", f"axis only applies to aim tasks (part {name!r})", at_key=True
             )
+        priority = 0
+        if "priority" in fields:
+            value = fields.get("priority")
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise fields.error(
+                    "priority",
+                    f"priority of part {name!r} must be an integer (larger = more important), "
+                    f"got {value!r}",
+                )
+            if task is TaskKind.NONE:
+                raise fields.error(
+                    "priority", f"priority only applies to IK tasks (part {name!r} has task "
+                    "'none')", at_key=True,
+                )
+            priority = value
         parts[name] = PartSpec(
             name=name,
             frame=frame,
@@ -270,6 +296,7 @@ def _parts(node: ConfigMap, robot: RobotModel) -> dict[str, PartSpec]:
             task=task,
             axis=axis,
             line=node.key_line(name),
+            priority=priority,
         )
     return parts
 

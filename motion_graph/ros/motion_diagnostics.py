@@ -78,6 +78,11 @@ def status_values(lifecycle: str, controller: BehaviorController | None,
         "joint_states received": controller.measured.known if controller is not None else False,
         "holding (no /joint_states)": controller.holding if controller is not None else False,
         "joint_states rejected": inputs.joint_states_rejected if inputs is not None else 0,
+        "tracking error [rad]": (f"{controller.tracking_error_rad:.4f}"
+                                 if controller is not None else "0"),
+        "tracking error joint": controller.tracking_joint if controller is not None else "",
+        "re-seeds from the measured posture": controller.reseeds if controller is not None
+        else 0,
     }
 
 

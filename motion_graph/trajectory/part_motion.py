@@ -417,6 +417,28 @@ class PartMotion:
         self._stop_after_s = math.inf
         self._replans += 1
 
+    def restart_from(self, t_s: float, p: Sequence[float]) -> None:
+        """Re-plan from where the part really is, ``p`` [m], at rest, to the current end.
+
+        For a body that did not follow (held, blocked): the new plan starts at the measured
+        position with zero velocity and acceleration and reaches the current plan's end
+        point (and end velocity) with the usual duration rule, ``max(remaining, follow_s)``;
+        a part that was never commanded is put at rest at ``p``.
+
+        Args:
+            t_s: Time [s].
+            p: The part's measured position [m], three floats.
+        """
+        traj = self._traj
+        if not self._commanded:
+            self._traj = MinJerk.at_rest(np.asarray(p, dtype=np.float64))
+            return
+        duration = max(traj.t_end_s - t_s, self._follow_s, 1e-3)
+        rows = (list(p), [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], traj.end_floats,
+                traj.v_end.tolist(), [0.0, 0.0, 0.0])
+        self._traj = MinJerk.from_floats(rows, duration, t_s, self._moving)
+        self._replans += 1
+
     def _follow_orientation(self, t_s: float, R_target: ArrayLike) -> None:
         """Re-plan the orientation when the target turned away from the plan's end.
 
