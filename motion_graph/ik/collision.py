@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from motion_graph.geometry import FloatArray
-from motion_graph.ik.layout import P_DAMPER, P_INFLUENCE, P_MARGIN, IntArray
+from motion_graph.ik.layout import P_DAMPER, P_INFLUENCE, P_SAFETY, IntArray
 from motion_graph.jit import njit
 
 #: Pair modes of the pair table: two capsules, a capsule (first) and a box (second).
@@ -333,7 +333,7 @@ def pair_rows(
         for i in range(3):
             seg[g, 0, i] = poses[g, i, 3] - hz * poses[g, i, 2]
             seg[g, 1, i] = poses[g, i, 3] + hz * poses[g, i, 2]
-    d_i, d_s, k = par[P_INFLUENCE], par[P_MARGIN], par[P_DAMPER]
+    d_i, d_s, k = par[P_INFLUENCE], par[P_SAFETY], par[P_DAMPER]
     pa = np.empty(3)
     pb = np.empty(3)
     nrm = np.empty(3)

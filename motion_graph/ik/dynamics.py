@@ -56,14 +56,17 @@ class AccelerationLimits:
     ) -> None:
         self._model = robot.model
         self._data = robot.model.createData()
-        n = robot.nq
+        n = robot.nv
+        #: The first column of each ball joint (its three share one limit: the step bounds
+        #: them in a basis that turns with the joint, :mod:`motion_graph.ik.ball_limits`).
+        self._balls = tuple(robot.layout.joints[i].idx_v for i, _ in robot.layout.balls)
         tau = np.array(robot.effort_limit if effort_limit is None else effort_limit, dtype=float)
         self._tau = np.where(np.isfinite(tau) & (tau > 0.0), tau, np.inf)
         self._eta = float(effort_fraction)
         self._refresh = float(refresh_rad)
         self.enabled = self._eta > 0.0 and bool(np.isfinite(self._tau).any())
         self.amax: FloatArray = np.full(n, math.inf)
-        self._q = np.full(n, math.inf)
+        self._q = np.full(robot.nq, math.inf)
 
     def at(self, q: FloatArray) -> FloatArray:
         """The limits at posture ``q`` [rad] (recomputed only when it moved enough)."""
@@ -78,6 +81,9 @@ class AccelerationLimits:
         free = self._eta * np.maximum(tau - gravity, _FLOOR * tau)
         with np.errstate(divide="ignore", invalid="ignore"):
             amax = np.where(inertia > 0.0, free / inertia, np.inf)
-        self.amax = np.where(np.isfinite(amax), amax, np.inf)
+        amax = np.where(np.isfinite(amax), amax, np.inf)
+        for iv in self._balls:
+            amax[iv : iv + 3] = amax[iv : iv + 3].min()
+        self.amax = amax
         self._q = q.copy()
         return self.amax

@@ -19,10 +19,11 @@ solve (:mod:`.dls`, :mod:`.linalg`) and the joint limits (:mod:`.limits`). The s
    bound an equality at the top, and solve again, at most ``P_PASSES`` more times;
 4. clamp into the boxes, integrate, clip into the position limits.
 
-Array arguments (``n`` joints, ``m`` task rows, ``t`` tasks, ``g`` collision bodies, ``c``
-pairs; all float64 unless said):
+Array arguments (``nq`` posture coordinates, ``n`` velocity columns (``nv``), ``m`` task
+rows, ``t`` tasks, ``g`` collision bodies, ``c`` pairs, ``nb`` ball joints; all float64
+unless said):
 
-- ``q`` (n,): posture [rad].
+- ``q`` (nq,): posture [rad]; ball joints' quaternions of unit length (:mod:`.manifold`).
 - ``kin_h`` (frames, 4, 4): homogeneous world poses of the kinematics' frames (the parts',
   then the collision bodies'); the task and collision frames' rows must be current at ``q``.
 - ``jac`` (6, n): world joint Jacobians ``(Jv_O; Jω)`` at ``q`` (Pinocchio's ``data.J``).
@@ -34,18 +35,29 @@ pairs; all float64 unless said):
   levels ascending (0 the most important).
 - ``mask`` (m, n): 1.0 for the joints that move each row's frame.
 - ``triads`` (slots, 3, 3): per slot the aim triad ``(p1, p2, a)`` in frame coordinates.
-- ``vec`` (N_VEC, n): the rows named by the ``V_*`` constants (:mod:`.layout`).
+- ``vec`` (N_VEC, n): the rows named by the ``V_*`` constants (:mod:`.layout`), per column.
 - ``par`` (N_PAR,): the scalars named by the ``P_*`` constants (:mod:`.layout`).
-- ``frozen`` (n,) int64: the joints the last step held at a bound of their box (-1 the
+- ``frozen`` (n,) int64: the columns the last step held at a bound of their box (-1 the
   lower, 1 the upper, 0 free), held again first; receives this step's.
-- ``out`` (2, n): receives ``q_next`` and ``dq``.
+- ``out_q`` (nq,): receives ``q_next``.
+- ``out_dq`` (n,): receives ``dq``, with ``q_next = q ⊕ dq dt``.
 - ``extra`` (t,): receives each task's extra damping ``λ²`` [m²] (0 when none).
-- ``dt``: step length [s]; ``motion`` (3, n): the ``M_*`` rows (the last step's result and
-  velocity, updated; a new start's velocity); ``amax`` (n,): acceleration limits [rad/s²]
-  (inf: none); ``use_acc``: whether they apply.
+- ``dt``: step length [s]; ``last_q`` (nq,): the posture the last step returned (updated;
+  NaN: none); ``motion`` (2, n): the ``M_*`` rows (the last step's velocity, updated; a new
+  start's velocity); ``amax`` (n,): acceleration limits [rad/s²] (inf: none); ``use_acc``:
+  whether they apply.
 - ``geo_row`` (g,) int64, ``geo`` (g, N_GEO), ``geo_sup`` (g, n), ``pairs`` (c, 3) int64:
   the collision bodies and pairs (:mod:`.collision`); ``dist`` (c,): receives each pair's
   distance [m]; ``info`` (N_INFO,): receives the ``I_*`` figures.
+- ``qcol`` (n,) int64, ``balls`` (nb, 5) int64: the joint layout (:mod:`.manifold`).
+- ``ball_lim`` (nb, 6): the ball joints' swing-twist limits (:mod:`.ball_limits`).
+- ``rest_quat`` (nb, 4): their rest rotations.
+
+On the configuration manifold (:mod:`.manifold`): the rest pull is ``k_ns (q_rest ⊖ q)``, the
+next posture ``q ⊕ dq dt``; a ball joint's columns are solved in its limit basis
+(:mod:`.ball_limits`), where its swing limit and its twist are one coordinate each, so its
+box bounds them as a hinge's bounds its angle. For a model without ball joints (``qcol`` the
+identity, ``nb = 0``) every one of these is the plain vector operation.
 """
 
 from __future__ import annotations
@@ -55,6 +67,13 @@ import math
 import numpy as np
 
 from motion_graph.geometry import FloatArray
+from motion_graph.ik.ball_limits import (
+    ball_coordinates,
+    clamp_ball,
+    from_basis,
+    rotate_columns,
+    to_basis,
+)
 from motion_graph.ik.collision import pair_rows
 from motion_graph.ik.dls import dls_solve
 from motion_graph.ik.layout import (
@@ -62,14 +81,17 @@ from motion_graph.ik.layout import (
     N_VEC,
     P_KNS,
     P_LAM0_2,
+    P_MARGIN,
     P_PASSES,
     PAIR,
     T_LEVEL,
     T_ROW,
     V_INV_LIM,
     V_LOWER,
+    V_LOWER_IN,
     V_REST,
     V_UPPER,
+    V_UPPER_IN,
     V_WINV,
     BoolArray,
     IntArray,
@@ -82,6 +104,7 @@ from motion_graph.ik.limits import (
     still_held,
     warm_holds,
 )
+from motion_graph.ik.manifold import integrate_ball, rest_pull, velocity_between
 from motion_graph.ik.tasks import task_rows
 from motion_graph.jit import njit
 
@@ -93,9 +116,9 @@ FROZEN_CHANGED = 2
 #: and the solves made.
 I_MIN_DIST, I_ACTIVE, I_NEAR, I_SOLVES = range(4)
 N_INFO = 4
-#: Rows of the step's ``motion`` state: the posture the last step returned, its velocity,
-#: and the velocity a new start begins from.
-M_LAST_Q, M_LAST_DQ, M_START_DQ = range(3)
+#: Rows of the step's ``motion`` state: the last step's velocity, and the velocity a new
+#: start begins from.
+M_LAST_DQ, M_START_DQ = range(2)
 
 
 @njit
@@ -139,6 +162,25 @@ def with_pairs(
 
 
 @njit
+def ball_speed(dq: FloatArray, inv_lim: FloatArray, balls: IntArray) -> None:
+    """Scale each ball joint's angular velocity (its own frame) into its per-axis speeds.
+
+    A ball joint's box (in its limit basis, which turns with the joint) holds its limits and
+    acceleration; its speed limits are about the axes of its own frame, so they scale its
+    whole angular velocity instead (keeping its direction, so a bound into a limit stays
+    kept), as the step did for every joint before the boxes.
+    """
+    for b in range(balls.shape[0]):
+        iv = balls[b, 1]
+        worst = 1.0
+        for c in range(iv, iv + 3):
+            worst = max(worst, abs(dq[c]) * inv_lim[c])
+        if worst > 1.0:
+            for c in range(iv, iv + 3):
+                dq[c] /= worst
+
+
+@njit
 def ik_step(
     q: FloatArray,
     kin_h: FloatArray,
@@ -153,9 +195,11 @@ def ik_step(
     vec: FloatArray,
     par: FloatArray,
     frozen: IntArray,
-    out: FloatArray,
+    out_q: FloatArray,
+    out_dq: FloatArray,
     extra: FloatArray,
     dt: float,
+    last_q: FloatArray,
     motion: FloatArray,
     amax: FloatArray,
     use_acc: bool,
@@ -165,21 +209,49 @@ def ik_step(
     pairs: IntArray,
     dist: FloatArray,
     info: FloatArray,
+    qcol: IntArray,
+    balls: IntArray,
+    ball_lim: FloatArray,
+    rest_quat: FloatArray,
 ) -> int:
     """One IK step (see the module documentation for the arguments).
 
     Returns:
-        Status bits: :data:`BAD_Q` (``q`` not finite; ``frozen`` and ``out`` are then
-        unchanged or partial and must not be used), :data:`FROZEN_CHANGED`.
+        Status bits: :data:`BAD_Q` (``q`` not finite; ``frozen``, ``out_q`` and ``out_dq``
+        are then unchanged or partial and must not be used), :data:`FROZEN_CHANGED`.
     """
-    n = q.shape[0]
+    n = out_dq.shape[0]
+    nq = q.shape[0]
     m = mask.shape[0]
     nt = tasks.shape[0]
-    rest = vec[V_REST]
+    nb = balls.shape[0]
     kns = par[P_KNS]
     z = np.empty(n)  # the null-space pull toward the rest posture [rad/s]
-    for j in range(n):
-        z[j] = (rest[j] - q[j]) * kns
+    basis = np.empty((nb, 3, 3))
+    lower, upper = vec[V_LOWER], vec[V_UPPER]
+    if nb:
+        # Each column's limit coordinate and bounds; ball joints' columns in their bases.
+        qc = np.empty(n)
+        for j in range(n):
+            if qcol[j] >= 0:
+                qc[j] = q[qcol[j]]
+        lower_in, upper_in = vec[V_LOWER_IN].copy(), vec[V_UPPER_IN].copy()
+        ball_coordinates(q, balls, ball_lim, par[P_MARGIN], qc, lower_in, upper_in, basis)
+        lower, upper = lower.copy(), upper.copy()
+        margin = par[P_MARGIN]
+        for b in range(nb):
+            iv = balls[b, 1]
+            for c in range(iv, iv + 3):
+                lower[c] = lower_in[c] - margin
+                upper[c] = upper_in[c] + margin
+        rest_pull(q, vec[V_REST], qcol, balls, rest_quat, kns, z)
+        to_basis(z, balls, basis)
+    else:
+        qc = q
+        lower_in, upper_in = vec[V_LOWER_IN], vec[V_UPPER_IN]
+        rest = vec[V_REST]
+        for j in range(n):
+            z[j] = (rest[j] - q[j]) * kns
     jm = np.empty((m, n))
     dx = np.zeros(m)
     sq = np.zeros(nt)
@@ -190,6 +262,8 @@ def ik_step(
         sq_max = task_rows(
             kin_h, jac, tp, tv, rot_err, tw, tasks, mask, triads, par, jm, dx, res, sq, err
         )
+        if nb:
+            rotate_columns(jm, balls, basis)
     npairs = pairs.shape[0]
     jc = np.empty((npairs, n))
     bc = np.empty(npairs)
@@ -197,22 +271,35 @@ def ik_step(
     near = 0
     if npairs:
         near = pair_rows(kin_h, jac, geo_row, geo, geo_sup, pairs, par, jc, bc, cand, dist)
+        if nb and near:
+            rotate_columns(jc[:near], balls, basis)
     # The acceleration limits start from the last step's velocity when this step continues
     # from where it ended (to round-off), else from the new start's velocity.
     cont = True
-    for j in range(n):
-        if not abs(q[j] - motion[M_LAST_Q, j]) <= 1e-9:
+    for i in range(nq):
+        if not abs(q[i] - last_q[i]) <= 1e-9:
             cont = False
     dq_prev = motion[M_LAST_DQ] if cont else motion[M_START_DQ]
+    if nb:
+        dq_prev = dq_prev.copy()
+        to_basis(dq_prev, balls, basis)
+    inv_lim = vec[V_INV_LIM]
+    box_inv = inv_lim
+    if nb:  # a ball joint's speed limits are per axis of its own frame: see ball_speed
+        box_inv = inv_lim.copy()
+        for b in range(nb):
+            box_inv[balls[b, 1] : balls[b, 1] + 3] = 0.0
     lo = np.empty(n)
     hi = np.empty(n)
-    joint_box(q, dq_prev, vec, amax, dt, use_acc, lo, hi)
+    joint_box(qc, dq_prev, lower, upper, lower_in, upper_in, box_inv, amax, dt, use_acc, lo,
+              hi)  # fmt: skip
     lo_pv = lo
     hi_pv = hi
     if use_acc and near:  # the boxes without acceleration limits, for joints of a pair
         lo_pv = np.empty(n)
         hi_pv = np.empty(n)
-        joint_box(q, dq_prev, vec, amax, dt, False, lo_pv, hi_pv)
+        joint_box(qc, dq_prev, lower, upper, lower_in, upper_in, box_inv, amax, dt, False,
+                  lo_pv, hi_pv)  # fmt: skip
     winv0 = vec[V_WINV]
     z_free = z.copy()
     held = np.zeros(n, dtype=np.bool_)
@@ -235,8 +322,8 @@ def ik_step(
             total += dq[j]
         if not math.isfinite(total):
             qq = 0.0
-            for j in range(n):
-                qq += q[j] * q[j]
+            for i in range(nq):
+                qq += q[i] * q[i]
             if not math.isfinite(qq):
                 return BAD_Q
             dq[:] = 0.0  # defensive: never hand out NaN (a zero step, whatever the box)
@@ -284,13 +371,27 @@ def ik_step(
         extra[ti] = extra_s[ti + n_act]
     if not bad:
         clamp_box(dq, lo, hi)
-    q_next = out[0]
-    integrate_clipped(q, dq, dt, vec[V_LOWER], vec[V_UPPER], q_next)
     inv_dt = 1.0 / dt
-    for j in range(n):
-        out[1, j] = (q_next[j] - q[j]) * inv_dt
-    motion[M_LAST_Q] = q_next
-    motion[M_LAST_DQ] = out[1]
+    if nb:
+        from_basis(dq, balls, basis, out_dq)  # the ball joints' columns in their own frames
+        for j in range(n):
+            if qcol[j] >= 0:
+                out_dq[j] = dq[j]
+        ball_speed(out_dq, inv_lim, balls)
+        integrate_clipped(q, out_dq, dt, lower, upper, qcol, out_q)
+        for b in range(nb):
+            bl = balls[b]
+            iq, iv = bl[0], bl[1]
+            integrate_ball(q, iq, out_dq[iv] * dt, out_dq[iv + 1] * dt, out_dq[iv + 2] * dt,
+                           out_q)  # fmt: skip
+            clamp_ball(out_q, iq, bl[2], bl[3], bl[4], ball_lim[b])
+        velocity_between(q, out_q, qcol, balls, inv_dt, out_dq)
+    else:
+        integrate_clipped(q, dq, dt, lower, upper, qcol, out_q)
+        for j in range(n):
+            out_dq[j] = (out_q[j] - q[j]) * inv_dt
+    last_q[:] = out_q
+    motion[M_LAST_DQ] = out_dq
     dmin = math.inf
     for c in range(npairs):
         if dist[c] < dmin:
@@ -342,9 +443,12 @@ def warm_up() -> None:
     geo[:, 0], geo[:, 5], geo[:, 10], geo[:, 15] = 1.0, 1.0, 1.0, 1.0
     ik_step(
         np.zeros(n), kin_h, jac, t3, t3, t3, t3, tasks, mask, triads, vec, par,
-        np.zeros(n, dtype=np.int64), np.empty((2, n)), np.zeros(1), 0.01, np.zeros((3, n)),
-        np.full(n, np.inf), True, np.array([0, -1], dtype=np.int64), geo, np.ones((2, n)),
+        np.zeros(n, dtype=np.int64), np.empty(n), np.empty(n), np.zeros(1), 0.01,
+        np.full(n, np.nan), np.zeros((2, n)), np.full(n, np.inf), True,
+        np.array([0, -1], dtype=np.int64), geo, np.ones((2, n)),
         np.array([[0, 1, 0]], dtype=np.int64), np.zeros(1), np.zeros(N_INFO),
+        np.arange(n, dtype=np.int64), np.zeros((0, 5), dtype=np.int64), np.zeros((0, 6)),
+        np.zeros((0, 4)),
     )  # fmt: skip
     task_rows(
         kin_h, jac, t3, t3, t3, t3, tasks, mask, triads, par, np.zeros((3, n)), np.zeros(3),

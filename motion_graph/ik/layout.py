@@ -29,19 +29,22 @@ ROWS = {POS: 3, POSE: 6, AIM: 2, PAIR: 1}
 #: Columns of the task table: code, slot, part row, first row, priority level (0 = first).
 T_CODE, T_SLOT, T_PART, T_ROW, T_LEVEL = range(5)
 
-# Rows of ``vec``: rest posture, inverse weights, negated weights, position limits, the
-# limits minus the margin, inverse speed limits.
+# Rows of ``vec``, per velocity column: rest posture, inverse weights, negated weights,
+# position limits, the limits minus the margin, inverse speed limits. A ball joint's columns
+# hold no rest posture or position limits (+-inf): those are the ``rest_quat`` and
+# ``ball_lim`` arrays of the step (:mod:`motion_graph.ik.kernel`).
 V_REST, V_WINV, V_NEG_W, V_LOWER, V_UPPER, V_LOWER_IN, V_UPPER_IN, V_INV_LIM = range(8)
 N_VEC = 8
 # Entries of ``par``: gains, orientation scale, aim distance, null-space gain, the damping
 # terms (λ0², ε², λmax², μ, the squared error below which μ is negligible, the pivot above
-# which no task is near-singular, the floor of σ²), the most limit passes, and the
-# collision terms (safety margin [m], influence distance [m], damper gain [1/s]).
+# which no task is near-singular, the floor of σ²), the most limit passes, the joint limit
+# margin [rad], and the collision terms (safety margin [m], influence distance [m], damper
+# gain [1/s]).
 (
     P_KP, P_KO, P_SCALE, P_MIN_AIM, P_KNS, P_LAM0_2, P_EPS2, P_LMAX2, P_LM, P_SQ_OK,
-    P_PIVOT_OK, P_FLOOR2, P_PASSES, P_MARGIN, P_INFLUENCE, P_DAMPER,
-) = range(16)  # fmt: skip
-N_PAR = 16
+    P_PIVOT_OK, P_FLOOR2, P_PASSES, P_MARGIN, P_SAFETY, P_INFLUENCE, P_DAMPER,
+) = range(17)  # fmt: skip
+N_PAR = 17
 
 
 class Layout:

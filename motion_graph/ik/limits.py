@@ -33,50 +33,49 @@ from __future__ import annotations
 import math
 
 from motion_graph.geometry import FloatArray
-from motion_graph.ik.layout import (
-    V_INV_LIM,
-    V_LOWER,
-    V_LOWER_IN,
-    V_UPPER,
-    V_UPPER_IN,
-    BoolArray,
-    IntArray,
-)
+from motion_graph.ik.layout import BoolArray, IntArray
 from motion_graph.jit import njit
 
 
 @njit
 def joint_box(
-    q: FloatArray,
+    qc: FloatArray,
     dq_prev: FloatArray,
-    vec: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    lower_in: FloatArray,
+    upper_in: FloatArray,
+    inv_lim: FloatArray,
     amax: FloatArray,
     dt: float,
     use_acc: bool,
     lo: FloatArray,
     hi: FloatArray,
 ) -> None:
-    """Each joint's velocity bounds for this step [rad/s] into ``lo`` and ``hi``.
+    """Each column's velocity bounds for this step [rad/s] into ``lo`` and ``hi``.
 
     Args:
-        q: The posture [rad], inside the limits.
-        dq_prev: The last step's joint velocity [rad/s].
-        vec: The per-joint vectors (``V_*``; ``V_INV_LIM`` set for ``dt``).
-        amax: Per joint, the acceleration limit [rad/s²] (inf: none).
+        qc: Each column's limit coordinate [rad]: a hinge's angle, a ball joint's swing
+            angle or twist in its limit basis (:mod:`motion_graph.ik.ball_limits`).
+        dq_prev: The last step's velocity [rad/s] (ball joints' in their limit bases).
+        lower: The coordinates' lower limits (-inf: none).
+        upper: Their upper limits (inf: none).
+        lower_in: The lower limits plus the margin: at or below, no velocity down.
+        upper_in: The upper limits minus the margin.
+        inv_lim: Inverse speed limits for this step length [s/rad] (0: none).
+        amax: Per column, the acceleration limit [rad/s²] (inf: none).
         dt: Step length [s].
         use_acc: Whether the acceleration limits apply this step.
         lo: Receives the lower bounds.
         hi: Receives the upper bounds.
     """
-    lower, upper, inv_lim = vec[V_LOWER], vec[V_UPPER], vec[V_INV_LIM]
-    lower_in, upper_in = vec[V_LOWER_IN], vec[V_UPPER_IN]
     inv_dt = 1.0 / dt
-    for j in range(q.shape[0]):
-        vlim = 1.0 / inv_lim[j]
-        dl = q[j] - lower[j]
-        du = upper[j] - q[j]
-        lo_j = max(-vlim, -dl * inv_dt) if q[j] > lower_in[j] else 0.0  # at the limit: 0
-        hi_j = min(vlim, du * inv_dt) if q[j] < upper_in[j] else 0.0
+    for j in range(qc.shape[0]):
+        vlim = 1.0 / inv_lim[j] if inv_lim[j] > 0.0 else math.inf
+        dl = qc[j] - lower[j]
+        du = upper[j] - qc[j]
+        lo_j = max(-vlim, -dl * inv_dt) if qc[j] > lower_in[j] else 0.0  # at the limit: 0
+        hi_j = min(vlim, du * inv_dt) if qc[j] < upper_in[j] else 0.0
         a = amax[j]
         if use_acc and a < math.inf:
             lo_j = max(lo_j, -math.sqrt(2.0 * a * max(dl, 0.0)))  # can still brake
@@ -205,18 +204,25 @@ def integrate_clipped(
     dt: float,
     lower: FloatArray,
     upper: FloatArray,
+    qcol: IntArray,
     q_next: FloatArray,
 ) -> int:
-    """The next posture ``q + dq dt`` [rad], clipped into ``[lower, upper]``, into ``q_next``.
+    """The one-coordinate joints of ``q ⊕ dq dt`` [rad], clipped into ``[lower, upper]``.
+
+    Writes ``q_next[qcol[j]]`` for every column ``j`` with ``qcol[j] >= 0`` (the ball joints'
+    entries are :func:`motion_graph.ik.manifold.integrate_ball`'s).
 
     Returns:
         1 when clipping changed the posture, else 0.
     """
     clipped = 0
-    for j in range(q.shape[0]):
-        raw = dq[j] * dt + q[j]
+    for j in range(dq.shape[0]):
+        iq = qcol[j]
+        if iq < 0:
+            continue
+        raw = dq[j] * dt + q[iq]
         x = min(max(raw, lower[j]), upper[j])
-        q_next[j] = x
+        q_next[iq] = x
         if x != raw:
             clipped = 1
     return clipped

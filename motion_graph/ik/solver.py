@@ -157,7 +157,7 @@ class IkSolver:
         """Advance the posture by one IK step.
 
         Args:
-            q: Current posture [rad], shape (nq,).
+            q: Current posture [rad], shape (nq,) (ball joints' quaternions are normalised).
             targets: Targets to track; the solver's own :attr:`targets` when None.
             dt_s: Step length [s] (the control period).
             acceleration_limits: Limit each joint's change of velocity
@@ -167,8 +167,9 @@ class IkSolver:
                 :meth:`reset_motion` (zero unless set: a new start is from rest).
 
         Returns:
-            ``(q_next, dq)``: next posture [rad], inside the limits, and the joint velocity
-            [rad/s] with ``q + dq dt_s == q_next`` (to rounding).
+            ``(q_next, dq)``: next posture [rad] (nq,), inside the limits, and the joint
+            velocity [rad/s] (nv,) with ``q ⊕ dq dt_s == q_next`` (to rounding; ``q + dq
+            dt_s`` without ball joints).
 
         Raises:
             IkTargetError: ``q`` has the wrong shape or non-finite values, or ``dt_s <= 0``.
@@ -177,24 +178,28 @@ class IkSolver:
             raise IkTargetError(f"dt_s must be > 0, got {dt_s}")
         w = self._work
         qa = np.asarray(q, dtype=np.float64)
-        if qa.shape != (w.n,):
-            raise IkTargetError(f"q must have shape ({w.n},), got {qa.shape}")
-        if not qa.flags.c_contiguous:  # one compiled variant: contiguous postures only
+        if qa.shape != (w.nq,):
+            raise IkTargetError(f"q must have shape ({w.nq},), got {qa.shape}")
+        if w.balls.shape[0]:  # unit quaternions (the kinematics assume them); a copy
+            qa = w.unit(qa, w.balls)
+        elif not qa.flags.c_contiguous:  # one compiled variant: contiguous postures only
             qa = np.ascontiguousarray(qa)
         t = self.targets if targets is None else targets
         lay = w.layout_for(t)
         w.prepare(qa, t, lay)
         if dt_s != w.step_dt:
             w.set_step_length(dt_s)
-        out = np.empty((2, w.n))
+        q_next = np.empty(w.nq)
+        dq = np.empty(w.n)
         kin = w.kin
         use_acc = acceleration_limits and w.accel.enabled
         amax = w.accel.at(qa) if use_acc else w.accel.amax
         cm = w.collision
         status = w.step(
             qa, kin.poses, kin.jacobians, t.p, t.v, lay.rot_err, t.w, lay.tasks, lay.mask,
-            w.triads, w.vec, w.par, w.frozen, out, lay.extra, dt_s, w.motion, amax, use_acc,
-            w.geo_row, cm.geo, cm.support, cm.pairs, w.dist, w.info,
+            w.triads, w.vec, w.par, w.frozen, q_next, dq, lay.extra, dt_s, w.last_q, w.motion,
+            amax, use_acc, w.geo_row, cm.geo, cm.support, cm.pairs, w.dist, w.info, w.qcol,
+            w.balls, w.ball_lim, w.rest_quat,
         )  # fmt: skip
         if status & BAD_Q:
             raise IkTargetError("q contains non-finite values")
@@ -202,7 +207,7 @@ class IkSolver:
             w.set_frozen_names()
         self.last_frozen = w.frozen_names
         w.stepped = lay
-        return out[0], out[1]
+        return q_next, dq
 
     def reset_motion(self, dq: ArrayLike | None = None) -> None:
         """Set the velocity [rad/s] a new start's acceleration limits start from (zero).
@@ -213,7 +218,7 @@ class IkSolver:
         """
         w = self._work
         w.motion[kernel.M_START_DQ] = 0.0 if dq is None else np.asarray(dq, dtype=np.float64)
-        w.motion[kernel.M_LAST_Q] = np.nan
+        w.last_q[:] = np.nan
 
     @property
     def collision_pairs(self) -> tuple[tuple[str, str], ...]:
@@ -242,18 +247,20 @@ class IkSolver:
     # ----------------------------------------------------------------------- diagnostics
     def _check_q(self, q: ArrayLike) -> FloatArray:
         qa = np.asarray(q, dtype=np.float64)
-        n = self._work.n
-        if qa.shape != (n,):
-            raise IkTargetError(f"q must have shape ({n},), got {qa.shape}")
+        w = self._work
+        if qa.shape != (w.nq,):
+            raise IkTargetError(f"q must have shape ({w.nq},), got {qa.shape}")
         if not math.isfinite(qa.dot(qa)):
             raise IkTargetError("q contains non-finite values")
+        if w.balls.shape[0]:
+            qa = w.unit(qa, w.balls)
         return qa
 
     def _rows(self, qa: FloatArray, t: IkTargets) -> tuple[int, FloatArray, FloatArray]:
         """The step's task rows at a checked posture, into the layout's buffers.
 
         Returns:
-            The number of tasks, the residuals (m,) and the Jacobian (m, nq) (the layout's
+            The number of tasks, the residuals (m,) and the Jacobian (m, nv) (the layout's
             own arrays; the kinematics stay for the next step).
         """
         w = self._work
@@ -281,7 +288,9 @@ class IkSolver:
             targets: Targets; the solver's own when None.
 
         Returns:
-            Residual (m,) and Jacobian (m, nq), new arrays; rows as in :meth:`task_layout`.
+            Residual (m,) and Jacobian (m, nv), new arrays; rows as in :meth:`task_layout`.
+            The columns are the velocity entries: a ball joint's three are its angular
+            velocity in its own frame (``d res / dε`` at ``q ⊕ ε``).
         """
         _, res, jm = self._rows(self._check_q(q), self.targets if targets is None else targets)
         return res.copy(), jm.copy()
