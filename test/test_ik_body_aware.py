@@ -128,13 +128,13 @@ def test_pair_rows_match_finite_differences(character: tuple[RobotModel, PartMap
     for _ in range(10):
         q = robot.random_q(rng)
         ik.part_pose_arrays(q)
-        count = pair_rows(w.kin.poses, w.kin.jacobians, w.geo_row, cm.geo, cm.support,
+        count = pair_rows(w.kin.joint_poses, w.kin.jacobians, cm.joints, cm.geo, cm.support,
                           cm.pairs, w.par, jc, bc, cand, dist)
         rows, which, d0 = jc[:count].copy(), cand[:count].copy(), dist.copy()
         dq = rng.normal(size=n)
         h = 1e-6
         ik.part_pose_arrays(q + h * dq)
-        pair_rows(w.kin.poses, w.kin.jacobians, w.geo_row, cm.geo, cm.support, cm.pairs,
+        pair_rows(w.kin.joint_poses, w.kin.jacobians, cm.joints, cm.geo, cm.support, cm.pairs,
                   w.par, jc, bc, cand, dist)
         for r, c in enumerate(which.tolist()):
             if d0[c] > 0.0:

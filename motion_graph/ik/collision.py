@@ -34,6 +34,7 @@ import math
 import numpy as np
 
 from motion_graph.geometry import FloatArray
+from motion_graph.ik.forward import mul_h
 from motion_graph.ik.layout import P_DAMPER, P_INFLUENCE, P_SAFETY, IntArray
 from motion_graph.jit import njit
 
@@ -212,25 +213,16 @@ def segment_box(
 
 
 @njit
-def body_poses(kin_h: FloatArray, geo_row: IntArray, geo: FloatArray, out: FloatArray) -> None:
+def body_poses(
+    joint_h: FloatArray, geo_joint: IntArray, geo: FloatArray, out: FloatArray
+) -> None:
     """World pose (4, 4) of every collision body into ``out`` (bodies, 4, 4).
 
-    A body on a moving link is its frame's pose (row ``geo_row`` of ``kin_h``) times its
-    offset; a body of the fixed base (row -1) has its world pose as the offset.
+    A body's pose is its joint's world pose (row ``geo_joint`` of ``joint_h``; joint 0 is
+    the world) times its offset.
     """
-    for g in range(geo_row.shape[0]):
-        off = geo[g, G_OFF : G_OFF + 16].reshape(4, 4)
-        r = geo_row[g]
-        if r < 0:
-            out[g] = off
-            continue
-        h = kin_h[r]
-        for i in range(4):
-            for j in range(4):
-                acc = 0.0
-                for k in range(4):
-                    acc += h[i, k] * off[k, j]
-                out[g, i, j] = acc
+    for g in range(geo_joint.shape[0]):
+        mul_h(joint_h[geo_joint[g]], geo[g, G_OFF : G_OFF + 16].reshape(4, 4), out[g])
 
 
 @njit
@@ -292,9 +284,9 @@ def pair_distance(
 
 @njit
 def pair_rows(
-    kin_h: FloatArray,
+    joint_h: FloatArray,
     jac: FloatArray,
-    geo_row: IntArray,
+    geo_joint: IntArray,
     geo: FloatArray,
     geo_sup: FloatArray,
     pairs: IntArray,
@@ -307,9 +299,9 @@ def pair_rows(
     """The velocity-damper rows of the pairs within the influence distance.
 
     Args:
-        kin_h: Homogeneous world poses of the kinematics' frames (collision frames current).
+        joint_h: Homogeneous world poses of the joints (njoints, 4, 4) at the posture.
         jac: World joint Jacobians ``J_O`` (6, n) at the same posture.
-        geo_row: Per body, its frame's row in ``kin_h`` (-1: fixed base).
+        geo_joint: Per body, its joint (0: the world, for bodies of the fixed base).
         geo: The body table (bodies, :data:`N_GEO`).
         geo_sup: Per body, 1.0 for the joints that move it (bodies, n).
         pairs: The pair table (pairs, 3): body A, body B, mode.
@@ -323,10 +315,10 @@ def pair_rows(
     Returns:
         ``count``, the number of rows.
     """
-    ng = geo_row.shape[0]
+    ng = geo_joint.shape[0]
     n = jac.shape[1]
     poses = np.empty((ng, 4, 4))
-    body_poses(kin_h, geo_row, geo, poses)
+    body_poses(joint_h, geo_joint, geo, poses)
     seg = np.empty((ng, 2, 3))  # each body's (bounding) capsule segment, world frame
     for g in range(ng):
         hz = geo[g, G_HALF]

@@ -40,6 +40,7 @@ from motion_graph.ik.collision import (
     N_GEO,
     pair_rows,
 )
+from motion_graph.ik.forward import joint_poses, joint_table
 from motion_graph.ik.layout import N_PAR, P_INFLUENCE, IntArray
 from motion_graph.robot.model import RobotModel
 
@@ -57,8 +58,8 @@ class CollisionModel:
 
     Attributes:
         links: The link of each body.
-        frame_ids: Per body, the Pinocchio frame its offset is relative to (any frame on
-            its joint; -1 for bodies of the fixed base, whose offset is their world pose).
+        joints: Per body, the Pinocchio joint its offset is relative to (0, the world, for
+            bodies of the fixed base, whose offset is their world pose).
         geo: The body table (bodies, ``N_GEO``): offset, capsule radius and half-length,
             box half extents (zero for capsules), bounding radius [m].
         support: Per body, 1.0 for the joints that move it (bodies, n).
@@ -67,7 +68,7 @@ class CollisionModel:
     """
 
     links: tuple[str, ...]
-    frame_ids: tuple[int, ...]
+    joints: IntArray
     geo: FloatArray
     support: FloatArray
     pairs: IntArray
@@ -82,8 +83,9 @@ class CollisionModel:
 def empty_collision_model(nv: int) -> CollisionModel:
     """No bodies, no pairs (a robot without collision geometry, or avoidance off)."""
     return CollisionModel(
-        (), (), np.zeros((0, N_GEO)), np.zeros((0, nv)), np.zeros((0, 3), dtype=np.int64), ()
-    )
+        (), np.zeros(0, dtype=np.int64), np.zeros((0, N_GEO)), np.zeros((0, nv)),
+        np.zeros((0, 3), dtype=np.int64), (),
+    )  # fmt: skip
 
 
 def _support(model: pin.Model, joint: int) -> FloatArray:
@@ -139,7 +141,6 @@ def _neighbour_link(model: pin.Model, frame: int, with_geometry: set[int]) -> in
 
 def build_collision_model(
     robot: RobotModel,
-    part_frames: tuple[int, ...] = (),
     influence_m: float = 0.06,
     exclude: tuple[tuple[str, str], ...] = (),
 ) -> CollisionModel:
@@ -147,8 +148,6 @@ def build_collision_model(
 
     Args:
         robot: The robot (built from a URDF; otherwise it has no collision bodies).
-        part_frames: Frames the caller places anyway (the part frames): a body on the joint
-            of one of them is placed from it.
         influence_m: The influence distance the pairs are pruned for [m].
         exclude: Further link pairs never to check.
 
@@ -156,10 +155,10 @@ def build_collision_model(
         The model; empty when the robot has no URDF text or no collision geometry.
     """
     key = (robot.urdf_xml, robot.base_position.tobytes(), robot.base_rotation.tobytes(),
-           part_frames, influence_m, exclude)
+           influence_m, exclude)
     cached = _CACHE.get(key)
     if cached is None:
-        cached = _CACHE[key] = _prune(robot, _build(robot, part_frames, exclude), influence_m)
+        cached = _CACHE[key] = _prune(robot, _build(robot, exclude), influence_m)
     return cached
 
 
@@ -167,37 +166,30 @@ def _prune(robot: RobotModel, cm: CollisionModel, influence_m: float) -> Collisi
     """``cm`` without the pairs that stay far apart over seeded random postures."""
     if not cm.n_pairs:
         return cm
-    model = robot.model
-    data = model.createData()
-    frames = tuple(dict.fromkeys(f for f in cm.frame_ids if f >= 0))
-    rows = np.array([frames.index(f) if f >= 0 else -1 for f in cm.frame_ids], dtype=np.int64)
+    table = joint_table(robot.model)
+    nv = robot.model.nv
     par = np.zeros(N_PAR)
     par[P_INFLUENCE] = influence_m + PRUNE_SLACK_M
-    nv = model.nv
-    jac = np.zeros((6, nv))
+    jac = np.zeros((6, nv), order="F")  # as Pinocchio's data.J: the step's compiled variant
     p = cm.n_pairs
     jc, bc = np.empty((p, nv)), np.empty(p)
     cand, dist = np.empty(p, dtype=np.int64), np.empty(p)
     closest = np.full(p, np.inf)
-    poses = np.zeros((len(frames), 4, 4))
+    joint_h = np.tile(np.eye(4), (robot.model.njoints, 1, 1))
     rng = np.random.default_rng(20191)
     for i in range(PRUNE_SAMPLES):
         q = robot.neutral if i == 0 else robot.random_q(rng)
-        pin.framesForwardKinematics(model, data, q)
-        for r, fid in enumerate(frames):
-            poses[r] = data.oMf[fid].homogeneous
-        pair_rows(poses, jac, rows, cm.geo, cm.support, cm.pairs, par, jc, bc, cand, dist)
+        joint_poses(q, table.parent, table.kind, table.axis, table.iq, table.place, joint_h)
+        pair_rows(joint_h, jac, cm.joints, cm.geo, cm.support, cm.pairs, par, jc, bc, cand, dist)
         np.minimum(closest, dist, out=closest)
     keep = closest < influence_m + PRUNE_SLACK_M
     return CollisionModel(
-        cm.links, cm.frame_ids, cm.geo, cm.support, cm.pairs[keep],
+        cm.links, cm.joints, cm.geo, cm.support, cm.pairs[keep],
         tuple(n for n, k in zip(cm.pair_links, keep.tolist(), strict=True) if k),
     )  # fmt: skip
 
 
-def _build(
-    robot: RobotModel, part_frames: tuple[int, ...], exclude: tuple[tuple[str, str], ...]
-) -> CollisionModel:
+def _build(robot: RobotModel, exclude: tuple[tuple[str, str], ...]) -> CollisionModel:
     """The bodies and every pair that is not excluded (see the module docstring)."""
     model = robot.model
     if robot.urdf_xml is None:
@@ -206,9 +198,8 @@ def _build(
     objs = list(gm.geometryObjects)
     if not objs:
         return empty_collision_model(model.nv)
-    by_joint = {int(model.frames[f].parentJoint): f for f in part_frames}
     links: list[str] = []
-    frames: list[int] = []
+    joints: list[int] = []
     kinds: list[str] = []
     sizes: list[FloatArray] = []
     offsets: list[FloatArray] = []
@@ -221,18 +212,12 @@ def _build(
         if kind == "box":
             rot, size = _long_axis_z(size)
             j_m_g = j_m_g.dot(rot)
-        if joint == 0:
-            fid, off = -1, j_m_g  # the universe joint: world pose
-        else:
-            fid = by_joint.get(joint, int(g.parentFrame))
-            f_m_j = model.frames[fid].placement.inverse().homogeneous
-            off = f_m_j.dot(j_m_g)
         links.append(str(model.frames[g.parentFrame].name))
         link_frames.append(int(g.parentFrame))
-        frames.append(fid)
+        joints.append(joint)
         kinds.append(kind)
         sizes.append(size)
-        offsets.append(off)
+        offsets.append(j_m_g)
         supports.append(_support(model, joint))
     ng = len(objs)
     geo = np.zeros((ng, N_GEO))
@@ -273,7 +258,7 @@ def _build(
             names.append((links[pairs[-1][0]], links[pairs[-1][1]]))
     return CollisionModel(
         tuple(links),
-        tuple(frames),
+        np.array(joints, dtype=np.int64),
         geo,
         np.array(supports).reshape(ng, model.nv),
         np.array(pairs, dtype=np.int64).reshape(-1, 3),

@@ -15,7 +15,7 @@ own transient. Where gravity takes nearly all of the limit, the joint still gets
 ``η`` times 5 % of ``τ_max`` (it must be able to move at all). The limits are
 computed with Pinocchio (``crba``, ``computeGeneralizedGravity``, about 5 µs) and kept
 until the posture has moved by more than :attr:`IkSettings.dynamics_refresh_rad` on some
-joint: inertia and gravity change slowly with the posture.
+coordinate: inertia and gravity change slowly with the posture.
 """
 
 from __future__ import annotations
@@ -33,25 +33,29 @@ _FLOOR = 0.05
 
 
 class AccelerationLimits:
-    """Per-joint acceleration limits of a robot at its current posture.
+    """Per-joint acceleration limits of a robot at a posture.
+
+    The step says when the posture moved more than :attr:`IkSettings.dynamics_refresh_rad`
+    from where they were computed (:data:`motion_graph.ik.kernel.DYN_STALE`); the solver then
+    calls :meth:`update` before the next step.
 
     Args:
         robot: The robot (effort limits and inertias from its URDF).
         effort_fraction: ``η``, the share of the free torque used for acceleration (0, 1];
             0 turns the limits off (all inf).
-        refresh_rad: Recompute when a joint moved more than this since the last time [rad].
         effort_limit: Effort limits [N·m] to use instead of the URDF's (e.g. a body's own
-            motor limits), shape (n,).
+            motor limits), shape (nv,).
 
     Attributes:
-        amax: The limits [rad/s²] (n,), inf where a joint has no effort limit or inertia.
+        amax: The limits [rad/s²] (nv,), inf where a joint has no effort limit or inertia.
+        none: No limits (all inf), for steps without them.
+        enabled: Whether any joint has a limit.
     """
 
     def __init__(
         self,
         robot: RobotModel,
         effort_fraction: float,
-        refresh_rad: float,
         effort_limit: FloatArray | None = None,
     ) -> None:
         self._model = robot.model
@@ -63,16 +67,13 @@ class AccelerationLimits:
         tau = np.array(robot.effort_limit if effort_limit is None else effort_limit, dtype=float)
         self._tau = np.where(np.isfinite(tau) & (tau > 0.0), tau, np.inf)
         self._eta = float(effort_fraction)
-        self._refresh = float(refresh_rad)
         self.enabled = self._eta > 0.0 and bool(np.isfinite(self._tau).any())
-        self.amax: FloatArray = np.full(n, math.inf)
-        self._q = np.full(robot.nq, math.inf)
+        self.none: FloatArray = np.full(n, math.inf)
+        self.amax: FloatArray = self.none.copy()
 
-    def at(self, q: FloatArray) -> FloatArray:
-        """The limits at posture ``q`` [rad] (recomputed only when it moved enough)."""
+    def update(self, q: FloatArray) -> FloatArray:
+        """Compute the limits at posture ``q`` [rad] into :attr:`amax` (and return it)."""
         if not self.enabled:
-            return self.amax
-        if float(np.max(np.abs(q - self._q))) <= self._refresh:
             return self.amax
         m, d = self._model, self._data
         inertia = np.diag(pin.crba(m, d, q)).copy()
@@ -84,6 +85,5 @@ class AccelerationLimits:
         amax = np.where(np.isfinite(amax), amax, np.inf)
         for iv in self._balls:
             amax[iv : iv + 3] = amax[iv : iv + 3].min()
-        self.amax = amax
-        self._q = q.copy()
+        self.amax[:] = amax
         return self.amax

@@ -24,8 +24,7 @@ rows, ``t`` tasks, ``g`` collision bodies, ``c`` pairs, ``nb`` ball joints; all 
 unless said):
 
 - ``q`` (nq,): posture [rad]; ball joints' quaternions of unit length (:mod:`.manifold`).
-- ``kin_h`` (frames, 4, 4): homogeneous world poses of the kinematics' frames (the parts',
-  then the collision bodies'); the task and collision frames' rows must be current at ``q``.
+- ``kin_h`` (parts, 4, 4): homogeneous world poses of the parts, current at ``q``.
 - ``jac`` (6, n): world joint Jacobians ``(Jv_O; Jω)`` at ``q`` (Pinocchio's ``data.J``).
 - ``tp``, ``tv``, ``tw`` (slots, 3): target positions [m], velocities [m/s], angular
   velocities [rad/s], by IK slot.
@@ -42,13 +41,16 @@ unless said):
 - ``out_q`` (nq,): receives ``q_next``.
 - ``out_dq`` (n,): receives ``dq``, with ``q_next = q ⊕ dq dt``.
 - ``extra`` (t,): receives each task's extra damping ``λ²`` [m²] (0 when none).
-- ``dt``: step length [s]; ``last_q`` (nq,): the posture the last step returned (updated;
-  NaN: none); ``motion`` (2, n): the ``M_*`` rows (the last step's velocity, updated; a new
-  start's velocity); ``amax`` (n,): acceleration limits [rad/s²] (inf: none); ``use_acc``:
-  whether they apply.
-- ``geo_row`` (g,) int64, ``geo`` (g, N_GEO), ``geo_sup`` (g, n), ``pairs`` (c, 3) int64:
-  the collision bodies and pairs (:mod:`.collision`); ``dist`` (c,): receives each pair's
-  distance [m]; ``info`` (N_INFO,): receives the ``I_*`` figures.
+- ``dt``: step length [s]; ``q_state`` (2, nq): the ``Q_*`` rows (the posture the last
+  step returned, updated, NaN: none; the posture ``amax`` is for); ``motion`` (2, n): the
+  ``M_*`` rows (the last step's velocity, updated; a new start's velocity); ``amax`` (n,):
+  acceleration limits [rad/s²] (inf: none).
+- ``joint_h`` (joints, 4, 4): the joints' world poses at ``q`` (:mod:`.forward`).
+- ``geo_joint`` (g,) int64, ``geo`` (g, N_GEO), ``geo_sup`` (g, n), ``pairs`` (c, 3) int64:
+  the collision bodies and pairs (:mod:`.collision`); ``pair_on`` (c,) int64: the pairs
+  whose bound the last step held as an equality (1), active again first; receives this
+  step's; ``dist`` (c,): receives each pair's distance [m]; ``info`` (N_INFO,): receives
+  the ``I_*`` figures.
 - ``qcol`` (n,) int64, ``balls`` (nb, 5) int64: the joint layout (:mod:`.manifold`).
 - ``ball_lim`` (nb, 6): the ball joints' swing-twist limits (:mod:`.ball_limits`).
 - ``rest_quat`` (nb, 4): their rest rotations.
@@ -67,6 +69,7 @@ import math
 import numpy as np
 
 from motion_graph.geometry import FloatArray
+from motion_graph.ik import forward
 from motion_graph.ik.ball_limits import (
     ball_coordinates,
     clamp_ball,
@@ -79,6 +82,7 @@ from motion_graph.ik.dls import dls_solve
 from motion_graph.ik.layout import (
     N_PAR,
     N_VEC,
+    P_DYN_REFRESH,
     P_KNS,
     P_LAM0_2,
     P_MARGIN,
@@ -108,9 +112,12 @@ from motion_graph.ik.manifold import integrate_ball, rest_pull, velocity_between
 from motion_graph.ik.tasks import task_rows
 from motion_graph.jit import njit
 
-#: Bits of the status :func:`ik_step` returns.
+#: Bits of the status :func:`ik_step` returns: ``q`` not finite, the held joints changed,
+#: the next posture is more than ``P_DYN_REFRESH`` from where the acceleration limits were
+#: computed (``q_state[Q_DYN]``).
 BAD_Q = 1
 FROZEN_CHANGED = 2
+DYN_STALE = 4
 #: Entries of the step's ``info`` output: the smallest pair distance [m] (inf: no pair),
 #: the pairs whose damper bound is an equality, the pairs within the influence distance,
 #: and the solves made.
@@ -119,6 +126,18 @@ N_INFO = 4
 #: Rows of the step's ``motion`` state: the last step's velocity, and the velocity a new
 #: start begins from.
 M_LAST_DQ, M_START_DQ = range(2)
+#: Rows of the step's ``q_state``: the posture the last step returned (NaN: none), and the
+#: posture the acceleration limits are for.
+Q_LAST, Q_DYN = range(2)
+
+
+@njit
+def amax_stale(q: FloatArray, q_dyn: FloatArray, refresh: float) -> bool:
+    """Whether some coordinate of ``q`` moved more than ``refresh`` [rad] from ``q_dyn``."""
+    for i in range(q.shape[0]):  # noqa: SIM110 (numba compiles loops, not any())
+        if not abs(q[i] - q_dyn[i]) <= refresh:
+            return True
+    return False
 
 
 @njit
@@ -181,6 +200,39 @@ def ball_speed(dq: FloatArray, inv_lim: FloatArray, balls: IntArray) -> None:
 
 
 @njit
+def pair_box(
+    ia: int,
+    ib: int,
+    geo_sup: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    lo_pv: FloatArray,
+    hi_pv: FloatArray,
+    held: BoolArray,
+    f: FloatArray,
+    winv: FloatArray,
+    winv0: FloatArray,
+    z: FloatArray,
+    z_free: FloatArray,
+) -> None:
+    """Give the joints that move bodies ``ia``, ``ib`` their boxes without acceleration limits.
+
+    Collision avoidance outranks the acceleration limits of the pair's joints; a joint whose
+    box changes is let go if it was held (the next solve holds it again if it must).
+    """
+    for j in range(lo.shape[0]):
+        moved = geo_sup[ia, j] > 0.0 or geo_sup[ib, j] > 0.0
+        if moved and (lo[j] != lo_pv[j] or hi[j] != hi_pv[j]):
+            lo[j] = lo_pv[j]
+            hi[j] = hi_pv[j]
+            if held[j]:
+                held[j] = False
+                f[j] = 0.0
+                winv[j] = winv0[j]
+                z[j] = z_free[j]
+
+
+@njit
 def ik_step(
     q: FloatArray,
     kin_h: FloatArray,
@@ -199,14 +251,15 @@ def ik_step(
     out_dq: FloatArray,
     extra: FloatArray,
     dt: float,
-    last_q: FloatArray,
+    q_state: FloatArray,
     motion: FloatArray,
     amax: FloatArray,
-    use_acc: bool,
-    geo_row: IntArray,
+    joint_h: FloatArray,
+    geo_joint: IntArray,
     geo: FloatArray,
     geo_sup: FloatArray,
     pairs: IntArray,
+    pair_on: IntArray,
     dist: FloatArray,
     info: FloatArray,
     qcol: IntArray,
@@ -270,14 +323,14 @@ def ik_step(
     cand = np.empty(npairs, dtype=np.int64)
     near = 0
     if npairs:
-        near = pair_rows(kin_h, jac, geo_row, geo, geo_sup, pairs, par, jc, bc, cand, dist)
+        near = pair_rows(joint_h, jac, geo_joint, geo, geo_sup, pairs, par, jc, bc, cand, dist)
         if nb and near:
             rotate_columns(jc[:near], balls, basis)
     # The acceleration limits start from the last step's velocity when this step continues
     # from where it ended (to round-off), else from the new start's velocity.
     cont = True
     for i in range(nq):
-        if not abs(q[i] - last_q[i]) <= 1e-9:
+        if not abs(q[i] - q_state[Q_LAST, i]) <= 1e-9:
             cont = False
     dq_prev = motion[M_LAST_DQ] if cont else motion[M_START_DQ]
     if nb:
@@ -291,11 +344,10 @@ def ik_step(
             box_inv[balls[b, 1] : balls[b, 1] + 3] = 0.0
     lo = np.empty(n)
     hi = np.empty(n)
-    joint_box(qc, dq_prev, lower, upper, lower_in, upper_in, box_inv, amax, dt, use_acc, lo,
-              hi)  # fmt: skip
+    joint_box(qc, dq_prev, lower, upper, lower_in, upper_in, box_inv, amax, dt, True, lo, hi)
     lo_pv = lo
     hi_pv = hi
-    if use_acc and near:  # the boxes without acceleration limits, for joints of a pair
+    if near:  # the boxes without acceleration limits, for the joints of an active pair
         lo_pv = np.empty(n)
         hi_pv = np.empty(n)
         joint_box(qc, dq_prev, lower, upper, lower_in, upper_in, box_inv, amax, dt, False,
@@ -306,15 +358,26 @@ def ik_step(
     f = np.zeros(n)
     winv = winv0.copy()
     warm = warm_holds(frozen, lo, hi, held, f, winv, z)
+    # The pairs active in the last step are active again from the start (warm pairs).
     act = np.zeros(near, dtype=np.bool_)
     n_act = 0
+    for c in range(near):
+        if pair_on[cand[c]] != 0:
+            act[c] = True
+            n_act += 1
+            pair_box(pairs[cand[c], 0], pairs[cand[c], 1], geo_sup, lo, hi, lo_pv, hi_pv, held,
+                     f, winv, winv0, z, z_free)  # fmt: skip
+    warm_pairs = n_act > 0
     jm_s, dx_s, sq_s, tasks_s = jm, dx, sq, tasks
-    extra_s = np.zeros(nt)
-    w = np.zeros(m)
+    if n_act:
+        jm_s, dx_s, sq_s, tasks_s = with_pairs(jm, dx, sq, tasks, jc[:near], bc[:near], act,
+                                               n_act)  # fmt: skip
+    extra_s = np.zeros(n_act + nt)
+    w = np.zeros(n_act + m)
     dq = np.empty(n)
     solves = 0
     bad = False
-    for _ in range(int(par[P_PASSES]) + 2):
+    for _ in range(int(par[P_PASSES]) + 3):
         dls_solve(jm_s, winv, f, z, dx_s, sq_s, sq_max, tasks_s, par, w, dq, extra_s)
         solves += 1
         total = 0.0
@@ -338,35 +401,44 @@ def ik_step(
                 winv[:] = winv0
                 z[:] = z_free
                 continue
-        grew = hold_outside(dq, lo, hi, held, f, winv, z)
-        added = False
-        for c in range(near):
-            if act[c]:
-                continue
-            rate = 0.0
-            for j in range(n):
-                rate += jc[c, j] * dq[j]
-            if rate < bc[c] - 1e-12:
-                act[c] = True
-                n_act += 1
-                added = True
-                # Collision avoidance outranks the acceleration limits of the pair's joints.
-                ia, ib = pairs[cand[c], 0], pairs[cand[c], 1]
+        changed = False
+        if warm_pairs:
+            # A warm pair whose row pulls the bodies together (w < 0: the others would move
+            # them apart faster than the bound) is let go.
+            warm_pairs = False
+            r = 0
+            for c in range(near):
+                if act[c]:
+                    if w[r] < 0.0:
+                        act[c] = False
+                        n_act -= 1
+                        changed = True
+                    r += 1
+        if not changed:
+            grew = hold_outside(dq, lo, hi, held, f, winv, z)
+            for c in range(near):
+                if act[c]:
+                    continue
+                rate = 0.0
                 for j in range(n):
-                    if geo_sup[ia, j] > 0.0 or geo_sup[ib, j] > 0.0:
-                        lo[j] = lo_pv[j]
-                        hi[j] = hi_pv[j]
-        if not (grew or added):
-            break
-        if added:
+                    rate += jc[c, j] * dq[j]
+                if rate < bc[c] - 1e-12:
+                    act[c] = True
+                    n_act += 1
+                    changed = True
+                    pair_box(pairs[cand[c], 0], pairs[cand[c], 1], geo_sup, lo, hi, lo_pv,
+                             hi_pv, held, f, winv, winv0, z, z_free)  # fmt: skip
+            if not (grew or changed):
+                break
+        if changed:
             jm_s, dx_s, sq_s, tasks_s = with_pairs(jm, dx, sq, tasks, jc[:near], bc[:near],
-                                                   act, n_act)
+                                                   act, n_act)  # fmt: skip
             extra_s = np.zeros(n_act + nt)
             w = np.zeros(n_act + m)
-            held[:] = False  # the boxes changed: hold again from scratch
-            f[:] = 0.0
-            winv[:] = winv0
-            z[:] = z_free
+    pair_on[:] = 0
+    for c in range(near):
+        if act[c]:
+            pair_on[cand[c]] = 1
     for ti in range(nt):
         extra[ti] = extra_s[ti + n_act]
     if not bad:
@@ -390,7 +462,7 @@ def ik_step(
         integrate_clipped(q, dq, dt, lower, upper, qcol, out_q)
         for j in range(n):
             out_dq[j] = (out_q[j] - q[j]) * inv_dt
-    last_q[:] = out_q
+    q_state[Q_LAST] = out_q
     motion[M_LAST_DQ] = out_dq
     dmin = math.inf
     for c in range(npairs):
@@ -401,6 +473,8 @@ def ik_step(
     info[I_NEAR] = near
     info[I_SOLVES] = solves
     status = 0
+    if amax_stale(out_q, q_state[Q_DYN], par[P_DYN_REFRESH]):
+        status |= DYN_STALE
     for j in range(n):
         side = 0
         if held[j] and not bad:
@@ -420,7 +494,7 @@ def is_warm() -> bool:
 
 
 def warm_up() -> None:
-    """Compile (or load from the disk cache) :func:`ik_step` and the task rows now, once.
+    """Compile (or load from the disk cache) :func:`ik_step` and the other kernels now, once.
 
     The solver calls it when it is made, so the first control tick does not pay for the
     compilation. A tiny problem with the argument types of a real step (two joints, one
@@ -444,9 +518,10 @@ def warm_up() -> None:
     ik_step(
         np.zeros(n), kin_h, jac, t3, t3, t3, t3, tasks, mask, triads, vec, par,
         np.zeros(n, dtype=np.int64), np.empty(n), np.empty(n), np.zeros(1), 0.01,
-        np.full(n, np.nan), np.zeros((2, n)), np.full(n, np.inf), True,
-        np.array([0, -1], dtype=np.int64), geo, np.ones((2, n)),
-        np.array([[0, 1, 0]], dtype=np.int64), np.zeros(1), np.zeros(N_INFO),
+        np.full((2, n), np.nan), np.zeros((2, n)), np.full(n, np.inf),
+        np.tile(np.eye(4), (2, 1, 1)), np.array([0, 1], dtype=np.int64), geo, np.ones((2, n)),
+        np.array([[0, 1, 0]], dtype=np.int64), np.zeros(1, dtype=np.int64), np.zeros(1),
+        np.zeros(N_INFO),
         np.arange(n, dtype=np.int64), np.zeros((0, 5), dtype=np.int64), np.zeros((0, 6)),
         np.zeros((0, 4)),
     )  # fmt: skip
@@ -454,4 +529,11 @@ def warm_up() -> None:
         kin_h, jac, t3, t3, t3, t3, tasks, mask, triads, par, np.zeros((3, n)), np.zeros(3),
         np.zeros(3), np.zeros(1), np.zeros((1, 2)),
     )  # fmt: skip
+    # the collision model's pair pruning calls the pair rows on their own
+    pair_rows(
+        np.tile(np.eye(4), (2, 1, 1)), jac, np.array([0, 1], dtype=np.int64), geo,
+        np.ones((2, n)), np.array([[0, 1, 0]], dtype=np.int64), par, np.empty((1, n)),
+        np.empty(1), np.empty(1, dtype=np.int64), np.empty(1),
+    )  # fmt: skip
+    forward.warm_up()
     _warm = True

@@ -75,7 +75,7 @@ from numpy.typing import ArrayLike
 from motion_graph.errors import ConfigError
 from motion_graph.geometry import FloatArray
 from motion_graph.ik import kernel
-from motion_graph.ik.kernel import BAD_Q, FROZEN_CHANGED
+from motion_graph.ik.kernel import BAD_Q, DYN_STALE, FROZEN_CHANGED
 from motion_graph.ik.settings import IkResult, IkSettings
 from motion_graph.ik.targets import IkTargetError, IkTargets
 from motion_graph.ik.workspace import Workspace
@@ -192,15 +192,25 @@ class IkSolver:
         q_next = np.empty(w.nq)
         dq = np.empty(w.n)
         kin = w.kin
-        use_acc = acceleration_limits and w.accel.enabled
-        amax = w.accel.at(qa) if use_acc else w.accel.amax
+        accel = w.accel
+        if acceleration_limits and accel.enabled:
+            if w.dyn_stale or qa.tobytes() != w.q_state[kernel.Q_LAST].tobytes():
+                # the last step moved away from where they were computed, or a new start
+                accel.update(qa)
+                w.q_state[kernel.Q_DYN] = qa
+                w.dyn_stale = False
+            amax = accel.amax
+        else:
+            amax = accel.none
         cm = w.collision
         status = w.step(
             qa, kin.poses, kin.jacobians, t.p, t.v, lay.rot_err, t.w, lay.tasks, lay.mask,
-            w.triads, w.vec, w.par, w.frozen, q_next, dq, lay.extra, dt_s, w.last_q, w.motion,
-            amax, use_acc, w.geo_row, cm.geo, cm.support, cm.pairs, w.dist, w.info, w.qcol,
-            w.balls, w.ball_lim, w.rest_quat,
+            w.triads, w.vec, w.par, w.frozen, q_next, dq, lay.extra, dt_s, w.q_state, w.motion,
+            amax, kin.joint_poses, cm.joints, cm.geo, cm.support, cm.pairs, w.pair_on, w.dist,
+            w.info, w.qcol, w.balls, w.ball_lim, w.rest_quat,
         )  # fmt: skip
+        if status & DYN_STALE:
+            w.dyn_stale = True
         if status & BAD_Q:
             raise IkTargetError("q contains non-finite values")
         if status & FROZEN_CHANGED:
@@ -218,7 +228,7 @@ class IkSolver:
         """
         w = self._work
         w.motion[kernel.M_START_DQ] = 0.0 if dq is None else np.asarray(dq, dtype=np.float64)
-        w.last_q[:] = np.nan
+        w.q_state[kernel.Q_LAST] = np.nan
 
     @property
     def collision_pairs(self) -> tuple[tuple[str, str], ...]:
@@ -432,7 +442,6 @@ class IkSolver:
             # Joint Jacobians too (they include the forward kinematics): a following step
             # at the same posture reuses them and these placements.
             kin.at(self._check_q(q))
-        kin.place_all()
         w = self._work
-        np.copyto(w.part_h, w.part_poses)
+        np.copyto(w.part_h, kin.poses)
         return w.part_p, w.part_r

@@ -65,6 +65,7 @@ def pack_settings(settings: IkSettings) -> FloatArray:
     par[layout.P_SAFETY] = s.collision_margin_m
     par[layout.P_INFLUENCE] = s.collision_influence_m
     par[layout.P_DAMPER] = s.collision_gain
+    par[layout.P_DYN_REFRESH] = s.dynamics_refresh_rad
     return par
 
 
@@ -106,10 +107,11 @@ class Workspace:
         triads: Per IK slot, the aim triad (slots, 3, 3).
         frozen: The columns held at a bound in the last step (n,): -1 lower, 1 upper, 0 free.
         frozen_names: Their names (:func:`column_names`).
-        kin: The kinematics (the part frames, then the collision bodies' own frames).
+        kin: The kinematics (the part frames' and the joints' poses).
         compiled: Whether the step runs compiled.
         collision: The collision bodies and pairs.
-        last_q: The posture the last step returned (nq,) (NaN before the first).
+        q_state: The posture the last step returned and the one the acceleration limits
+            are for (2, nq) (``Q_*`` rows of :mod:`motion_graph.ik.kernel`; NaN: none).
         motion: The step's motion state (2, n): the last step's velocity [rad/s] and a new
             start's (``M_*`` rows of :mod:`motion_graph.ik.kernel`).
         accel: The acceleration limits.
@@ -165,30 +167,24 @@ class Workspace:
         self.frozen_names: tuple[str, ...] = ()
         part_names = tuple(part_map.parts)
         part_frames = tuple(sp.frame_id for sp in part_map.parts.values())
+        self.compiled = s.compiled and jit.ENABLED
         self.collision: CollisionModel = (
-            build_collision_model(robot, part_frames, s.collision_influence_m) if s.collision
+            build_collision_model(robot, s.collision_influence_m) if s.collision
             else empty_collision_model(robot.model.nv)
         )  # fmt: skip
         cm = self.collision
-        extra = tuple(dict.fromkeys(f for f in cm.frame_ids if f >= 0 and f not in part_frames))
-        frames = part_frames + extra
-        self.kin = Kinematics(robot.model, frames)
-        self.geo_row = np.array(
-            [frames.index(f) if f >= 0 else -1 for f in cm.frame_ids], dtype=np.int64
-        )
-        #: ``(frame id, row)`` of every frame the collision bodies are placed from.
-        self._coll_rows = tuple(
-            dict.fromkeys((f, frames.index(f)) for f in cm.frame_ids if f >= 0)
-        )
+        self.kin = Kinematics(robot.model, part_frames, self.compiled)
         self.dist = np.full(cm.n_pairs, math.inf)
         self.info = np.zeros(kernel.N_INFO)
         self.info[kernel.I_MIN_DIST] = math.inf
-        #: The posture the last step returned (NaN: the next step is a new start).
-        self.last_q = np.full(self.nq, np.nan)
+        self.q_state = np.full((2, self.nq), np.nan)  # the first step: a new start, no amax
         self.motion = np.zeros((2, n))
-        self.accel = AccelerationLimits(robot, s.effort_fraction, s.dynamics_refresh_rad)
+        #: The pairs held as equalities in the last step (1), by pair.
+        self.pair_on = np.zeros(cm.n_pairs, dtype=np.int64)
+        self.accel = AccelerationLimits(robot, s.effort_fraction)
+        #: Whether :attr:`accel` must be updated before the next step (set by the step).
+        self.dyn_stale = True
         self._priorities = tuple(sp.priority for sp in specs)
-        self._k_parts = len(part_frames)
         #: Part poses (parts, 4, 4) handed out by ``part_pose_arrays`` (a copy of the
         #: kinematics' own), and views of their positions and rotations.
         self.part_h = np.zeros((len(part_frames), 4, 4))
@@ -200,7 +196,6 @@ class Workspace:
         self.layout = self._new_layout(targets)
         #: The layout of the last step (its ``extra`` is the last damping).
         self.stepped = self.layout
-        self.compiled = s.compiled and jit.ENABLED
         step: Callable[..., Any] = kernel.ik_step
         rows: Callable[..., Any] = task_rows
         unit: Callable[..., Any] = unit_balls
@@ -212,15 +207,7 @@ class Workspace:
             kernel.warm_up()
 
     def _new_layout(self, targets: IkTargets) -> Layout:
-        lay = Layout(targets, self._frame_ids, self._slot_part, self._support, self._priorities)
-        if self._coll_rows:  # the step places the collision bodies' frames too
-            lay.frame_rows = tuple(dict.fromkeys(lay.frame_rows + self._coll_rows))
-        return lay
-
-    @property
-    def part_poses(self) -> FloatArray:
-        """The parts' rows of the kinematics' poses (parts, 4, 4) (a view)."""
-        return self.kin.poses[: self._k_parts]
+        return Layout(targets, self._frame_ids, self._slot_part, self._support, self._priorities)
 
     def layout_for(self, targets: IkTargets) -> Layout:
         """The layout of the targets' activation state (made again when it changed)."""
@@ -230,10 +217,9 @@ class Workspace:
         return lay
 
     def prepare(self, q: FloatArray, targets: IkTargets, lay: Layout) -> None:
-        """Kinematics at ``q``, the task frames placed and the pose tasks' rotation errors."""
+        """Kinematics at ``q`` and the pose tasks' rotation errors."""
         kin = self.kin
         kin.at(q)
-        kin.place(lay, lay.frame_rows)
         poses = kin.poses
         for ti, slot, row in lay.pose_tasks:
             lay.rot_err[ti] = log3(targets.R[slot].dot(poses[row, :3, :3].T))
