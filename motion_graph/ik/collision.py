@@ -34,9 +34,8 @@ import math
 import numpy as np
 
 from motion_graph.geometry import FloatArray
-from motion_graph.ik.forward import mul_h
 from motion_graph.ik.layout import P_DAMPER, P_INFLUENCE, P_SAFETY, IntArray
-from motion_graph.jit import njit
+from motion_graph.jit import ahead, njit
 
 #: Pair modes of the pair table: two capsules, a capsule (first) and a box (second).
 CAP_CAP, CAP_BOX = 0, 1
@@ -222,7 +221,16 @@ def body_poses(
     the world) times its offset.
     """
     for g in range(geo_joint.shape[0]):
-        mul_h(joint_h[geo_joint[g]], geo[g, G_OFF : G_OFF + 16].reshape(4, 4), out[g])
+        a = joint_h[geo_joint[g]]
+        o = out[g]
+        for r in range(3):  # a · offset, the offset's 16 entries row by row in the table
+            for c in range(4):
+                k = G_OFF + c
+                acc = a[r, 0] * geo[g, k] + a[r, 1] * geo[g, k + 4] + a[r, 2] * geo[g, k + 8]
+                if c == 3:
+                    acc += a[r, 3]
+                o[r, c] = acc
+        o[3, 0], o[3, 1], o[3, 2], o[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
 @njit
@@ -355,3 +363,7 @@ def pair_rows(
         cand[count] = c
         count += 1
     return count
+
+
+# the ahead-of-time build when it runs (motion_graph.aot)
+pair_rows = ahead(pair_rows)

@@ -29,7 +29,7 @@ import pinocchio as pin
 
 from motion_graph.geometry import FloatArray
 from motion_graph.ik.layout import IntArray
-from motion_graph.jit import njit
+from motion_graph.jit import ahead, njit
 
 #: Joint kinds of the joint table.
 REVOLUTE, PRISMATIC, SPHERICAL = 0, 1, 2
@@ -160,6 +160,11 @@ def frame_poses(
     """World poses of frames (k, 4, 4): ``oMi[frame_joint[f]] · frame_place[f]``."""
     for f in range(frame_joint.shape[0]):
         mul_h(joint_h[frame_joint[f]], frame_place[f], out[f])
+
+
+# the ahead-of-time build when it runs (motion_graph.aot)
+joint_poses = ahead(joint_poses)
+frame_poses = ahead(frame_poses)
 
 
 def warm_up() -> None:

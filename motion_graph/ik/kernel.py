@@ -68,6 +68,7 @@ import math
 
 import numpy as np
 
+from motion_graph import jit
 from motion_graph.geometry import FloatArray
 from motion_graph.ik import forward
 from motion_graph.ik.ball_limits import (
@@ -484,6 +485,8 @@ def ik_step(
         frozen[j] = side
     return status
 
+
+ik_step = jit.ahead(ik_step)  # the same function, compiled ahead of time (motion_graph.aot)
 
 _warm = False
 

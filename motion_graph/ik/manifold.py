@@ -23,7 +23,7 @@ import math
 from motion_graph.geometry import FloatArray
 from motion_graph.geometry.swing_twist import quat_between, quat_exp, quat_product
 from motion_graph.ik.layout import IntArray
-from motion_graph.jit import njit
+from motion_graph.jit import ahead, njit
 
 
 @njit
@@ -108,3 +108,7 @@ def unit_balls(q: FloatArray, balls: IntArray) -> FloatArray:
         for i in range(4):
             out[iq + i] = q[iq + i] / n
     return out
+
+
+# the ahead-of-time build when it runs (motion_graph.aot)
+unit_balls = ahead(unit_balls)

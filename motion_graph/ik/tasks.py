@@ -26,7 +26,7 @@ import numpy as np
 
 from motion_graph.geometry import FloatArray
 from motion_graph.ik.layout import AIM, P_KO, P_KP, P_MIN_AIM, P_SCALE, POSE, IntArray
-from motion_graph.jit import njit
+from motion_graph.jit import ahead, njit
 
 Vec3 = tuple[float, float, float]
 Triad = tuple[Vec3, Vec3, Vec3]
@@ -326,3 +326,7 @@ def task_rows(
         if sq[ti] > best:
             best = sq[ti]
     return best
+
+
+# the ahead-of-time build when it runs (motion_graph.aot)
+task_rows = ahead(task_rows)
