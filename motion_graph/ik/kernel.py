@@ -87,6 +87,7 @@ from motion_graph.ik.layout import (
     P_KNS,
     P_LAM0_2,
     P_MARGIN,
+    P_PAIR_ACCEL,
     P_PASSES,
     PAIR,
     T_LEVEL,
@@ -216,10 +217,15 @@ def pair_box(
     z: FloatArray,
     z_free: FloatArray,
 ) -> None:
-    """Give the joints that move bodies ``ia``, ``ib`` their boxes without acceleration limits.
+    """Give the joints that move bodies ``ia``, ``ib`` their boxes for an active pair.
 
-    Collision avoidance outranks the acceleration limits of the pair's joints; a joint whose
-    box changes is let go if it was held (the next solve holds it again if it must).
+    Collision avoidance outranks the acceleration share ``η`` (:attr:`IkSettings.
+    effort_fraction`) of the pair's joints: they may use the whole free torque (their
+    limits times ``P_PAIR_ACCEL``), never more. Without any acceleration limit there, the
+    step asked the waist for 300 rad/s² (0.48 -> 2.0 rad/s in one 5 ms tick) when the right
+    forearm came near the torso in the gaze-jump case, saturating its motor for 6 % of the
+    ticks. A joint whose box changes is let go if it was held (the next solve holds it
+    again if it must).
     """
     for j in range(lo.shape[0]):
         moved = geo_sup[ia, j] > 0.0 or geo_sup[ib, j] > 0.0
@@ -348,11 +354,12 @@ def ik_step(
     joint_box(qc, dq_prev, lower, upper, lower_in, upper_in, box_inv, amax, dt, True, lo, hi)
     lo_pv = lo
     hi_pv = hi
-    if near:  # the boxes without acceleration limits, for the joints of an active pair
+    if near:  # the boxes for the joints of an active pair: the whole free torque
         lo_pv = np.empty(n)
         hi_pv = np.empty(n)
-        joint_box(qc, dq_prev, lower, upper, lower_in, upper_in, box_inv, amax, dt, False,
-                  lo_pv, hi_pv)  # fmt: skip
+        widen = par[P_PAIR_ACCEL] if par[P_PAIR_ACCEL] >= 1.0 else 1.0
+        joint_box(qc, dq_prev, lower, upper, lower_in, upper_in, box_inv, amax * widen, dt,
+                  True, lo_pv, hi_pv)  # fmt: skip
     winv0 = vec[V_WINV]
     z_free = z.copy()
     held = np.zeros(n, dtype=np.bool_)
@@ -481,7 +488,7 @@ def ik_step(
         if held[j] and not bad:
             side = -1 if f[j] <= lo[j] else 1
         if frozen[j] != side:
-            status = FROZEN_CHANGED
+            status |= FROZEN_CHANGED
         frozen[j] = side
     return status
 

@@ -39,13 +39,15 @@ N_VEC = 8
 # terms (λ0², ε², λmax², μ, the squared error below which μ is negligible, the pivot above
 # which no task is near-singular, the floor of σ²), the most limit passes, the joint limit
 # margin [rad], the collision terms (safety margin [m], influence distance [m], damper
-# gain [1/s]) and how far the posture may move before the acceleration limits are
-# recomputed [rad].
+# gain [1/s]), how far the posture may move before the acceleration limits are
+# recomputed [rad], and the factor on the acceleration limits of an active pair's joints
+# (``1 / effort_fraction``: the whole free torque).
 (
     P_KP, P_KO, P_SCALE, P_MIN_AIM, P_KNS, P_LAM0_2, P_EPS2, P_LMAX2, P_LM, P_SQ_OK,
     P_PIVOT_OK, P_FLOOR2, P_PASSES, P_MARGIN, P_SAFETY, P_INFLUENCE, P_DAMPER, P_DYN_REFRESH,
-) = range(18)  # fmt: skip
-N_PAR = 18
+    P_PAIR_ACCEL,
+) = range(19)  # fmt: skip
+N_PAR = 19
 
 
 class Layout:

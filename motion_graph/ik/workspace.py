@@ -66,6 +66,7 @@ def pack_settings(settings: IkSettings) -> FloatArray:
     par[layout.P_INFLUENCE] = s.collision_influence_m
     par[layout.P_DAMPER] = s.collision_gain
     par[layout.P_DYN_REFRESH] = s.dynamics_refresh_rad
+    par[layout.P_PAIR_ACCEL] = 1.0 / s.effort_fraction if s.effort_fraction > 0.0 else 1.0
     return par
 
 
