@@ -49,7 +49,9 @@ def sources() -> list[Path]:
     """
     return [*sorted(_IK.glob("*.py")), _PACKAGE / "geometry" / "swing_twist.py",
             _PACKAGE / "jit.py", Path(__file__).resolve()]
-_F1, _F2, _F3, _I1, _I2 = "f8[:]", "f8[:,:]", "f8[:,:,:]", "i8[:]", "i8[:,:]"
+# Contiguous (C order) arrays; Pinocchio's Jacobian is column-major (F); "A": any layout.
+_F1, _F2, _F3, _I1, _I2 = "f8[::1]", "f8[:,::1]", "f8[:,:,::1]", "i8[::1]", "i8[:,::1]"
+_JAC, _A1 = "f8[::1,:]", "f8[:]"
 
 
 def _sig(result: str, *args: str) -> str:
@@ -58,22 +60,27 @@ def _sig(result: str, *args: str) -> str:
 
 EXPORTS: dict[str, tuple[str, str]] = {
     "ik_step": ("motion_graph.ik.kernel", _sig(
-        "i8", _F1, _F3, _F2, _F2, _F2, _F2, _F2, _I2, _F2, _F3, _F2, _F1, _I1, _F1, _F1, _F1,
+        "i8", _A1, _F3, _JAC, _F2, _F2, _F2, _F2, _I2, _F2, _F3, _F2, _F1, _I1, _F1, _F1, _F1,
         "f8", _F2, _F2, _F1, _F3, _I1, _F2, _F2, _I2, _I1, _F1, _F1, _I1, _I2, _F2, _F2)),
-    "joint_poses": ("motion_graph.ik.forward", _sig("void", _F1, _I1, _I1, _F2, _I1, _F3, _F3)),
+    "joint_poses": ("motion_graph.ik.forward", _sig("void", _A1, _I1, _I1, _F2, _I1, _F3, _F3)),
     "frame_poses": ("motion_graph.ik.forward", _sig("void", _F3, _I1, _F3, _F3)),
     "task_rows": ("motion_graph.ik.tasks", _sig(
-        "f8", _F3, _F2, _F2, _F2, _F2, _F2, _I2, _F2, _F3, _F1, _F2, _F1, _F1, _F1, _F2)),
-    "unit_balls": ("motion_graph.ik.manifold", _sig("f8[::1]", _F1, _I2)),
+        "f8", _F3, _JAC, _F2, _F2, _F2, _F2, _I2, _F2, _F3, _F1, _F2, _F1, _F1, _F1, _F2)),
+    "unit_balls": ("motion_graph.ik.manifold", _sig("f8[::1]", _A1, "i8[:,:]")),
     "pair_rows": ("motion_graph.ik.collision", _sig(
-        "i8", _F3, _F2, _I1, _F2, _F2, _I2, _F1, _F2, _F1, _I1, _F1)),
+        "i8", _F3, _JAC, _I1, _F2, _F2, _I2, _F1, _F2, _F1, _I1, _F1)),
 }
 """The kernels the build exports: name -> (module, argument types). The kernels Python calls
 each tick (the step, the forward kinematics, the task rows for the diagnostics, the ball
-joints' normalisation) and at start (the collision pairs' pruning). Any memory layout: an
-extension's argument check tests the types and dimensions but not the layout, and code
-compiled for contiguous arrays would read a strided one wrongly; strided access costs the
-step about a microsecond."""
+joints' normalisation) and at start (the collision pairs' pruning).
+
+The layouts are those of the just-in-time variants the solver's own arrays select (its
+work arrays are C-contiguous, Pinocchio's Jacobian column-major); only the postures a
+caller hands in may have any layout. An extension's argument check tests the types and
+dimensions but not the layout, so code compiled for contiguous arrays would read a strided
+one wrongly: the solver makes every array it passes itself (``test/test_ik_aot.py``
+compares every output with the just-in-time kernel's over real solves). Any-layout code
+for all of them cost the step about 5 µs of its ~30 with the collision pairs."""
 SIGNATURE = EXPORTS["ik_step"][1]
 """Argument types of the exported step."""
 
