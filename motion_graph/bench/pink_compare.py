@@ -15,6 +15,12 @@ iteration, like our offline solve with ``dt = 1 / position_gain``); a
 ``dt = 1 / position_gain`` for both. Proxsuite is not used (wrong infeasibility verdicts on
 this problem, see the project notes).
 
+With the collision pairs on (``ik_speedup_vs_pink_collision``): pink also gets
+:class:`pink.barriers.SelfCollisionBarrier` over the same link pairs our solver keeps apart
+(:attr:`IkSolver.collision_pairs`), on the URDF's own collision geometry (coal distances),
+``d_min`` our :attr:`IkSettings.collision_margin_m`; our solver runs as in the plain
+comparison, where its collision pairs are on by default.
+
 pink is a benchmark-only dependency (``requirements-dev.txt``); without it the benchmark
 reports ``pink_available: false`` and why, instead of failing.
 """
@@ -52,9 +58,10 @@ def pink_missing() -> str | None:
 class _PinkIk:
     """pink set up for the benchmark problem (tasks, limits), solving from a start posture."""
 
-    def __init__(self) -> None:
+    def __init__(self, collision: bool = False) -> None:
         # optional benchmark dependency (pink, daqp)
         import pink
+        from pink.barriers import SelfCollisionBarrier
         from pink.limits import ConfigurationLimit, VelocityLimit
         from pink.tasks import FrameTask, PostureTask
 
@@ -72,10 +79,23 @@ class _PinkIk:
         self.posture.set_target(np.array(part_map.rest_q))
         self.limits = [ConfigurationLimit(self.model), VelocityLimit(self.model)]
         self.dt = 1.0 / solver.settings.position_gain
-        self._se3 = __import__("pinocchio").SE3
+        pin = __import__("pinocchio")
+        self._se3 = pin.SE3
+        self.geometry: Any = None
+        self.barriers: list[Any] = []
+        if collision:
+            self.geometry = _collision_geometry(robot.model, robot.urdf_xml, solver.collision_pairs)
+            n_pairs = len(self.geometry.collisionPairs)
+            self.barriers = [SelfCollisionBarrier(n_collision_pairs=n_pairs,
+                                                  d_min=solver.settings.collision_margin_m)]
 
     def _configuration(self, q: np.ndarray) -> Any:
-        return self._pink.Configuration(self.model, self.data, q.copy())
+        if self.geometry is None:
+            return self._pink.Configuration(self.model, self.data, q.copy())
+        pin = __import__("pinocchio")
+        return self._pink.Configuration(self.model, self.data, q.copy(),
+                                        collision_model=self.geometry,
+                                        collision_data=pin.GeometryData(self.geometry))
 
     def set_targets(self, pts: np.ndarray) -> None:
         """Position targets [m] (3, 3) of the three parts (orientation cost is zero)."""
@@ -97,6 +117,7 @@ class _PinkIk:
             self.dt,
             solver=SOLVER,
             limits=self.limits,
+            barriers=self.barriers or None,
             safety_break=False,
         )
         configuration.integrate_inplace(v, self.dt)
@@ -109,10 +130,31 @@ class _PinkIk:
         ok = self._error_m(configuration, pts) <= TOL_M
         it = 0
         while not ok and it < MAX_ITERS:
-            self.step(configuration)
+            try:
+                self.step(configuration)
+            except self._pink.exceptions.NoSolutionFound:  # an infeasible QP: a failure
+                break
             it += 1
             ok = self._error_m(configuration, pts) <= TOL_M
         return (time.perf_counter() - c0) * 1e3, ok
+
+
+def _collision_geometry(model: Any, urdf_xml: str | None,
+                        link_pairs: tuple[tuple[str, str], ...]) -> Any:
+    """The URDF's collision geometry with a pair for every geometry of each link pair."""
+    import pinocchio as pin
+
+    if urdf_xml is None:
+        raise ValueError("the pink collision comparison needs the robot's URDF")
+    gm = pin.buildGeomFromUrdfString(model, urdf_xml, pin.COLLISION)
+    by_link: dict[str, list[int]] = {}
+    for i, go in enumerate(gm.geometryObjects):
+        by_link.setdefault(model.frames[go.parentFrame].name, []).append(i)
+    for a, b in link_pairs:
+        for ga in by_link.get(a, []):
+            for gb in by_link.get(b, []):
+                gm.addCollisionPair(pin.CollisionPair(ga, gb))
+    return gm
 
 
 def pink_step_us(ik: _PinkIk, repeats: int) -> np.ndarray:
@@ -167,7 +209,21 @@ def pink_results(quick: bool) -> Results:
         both = ok & o_ok  # time to converge, on the sets both solved
         if np.any(both):
             speedup.append(float(np.median(ms[both]) / np.median(o_ms[both])))
+    col = _PinkIk(collision=True)
+    col_steps = [float(np.median(pink_step_us(col, 100 if quick else 400)))]
+    col_ms = np.empty(len(targets))
+    col_ok = np.zeros(len(targets), dtype=bool)
+    for i, pts in enumerate(targets):
+        col_ms[i], col_ok[i] = col.solve(q0, pts)
+    o_ms, o_ok = ours_solves()
+    both = col_ok & o_ok
     return {
+        "pink_collision_pairs": len(col.geometry.collisionPairs),
+        "pink_collision_step_us_median": float(np.median(col_steps)),
+        "pink_collision_solve_ms_median": float(np.median(col_ms)),
+        "pink_collision_success_rate": float(np.mean(col_ok)),
+        "ik_speedup_vs_pink_collision": (float(np.median(col_ms[both]) / np.median(o_ms[both]))
+                                         if np.any(both) else float("nan")),
         "pink_available": True,
         "pink_step_us_median": float(np.median(steps)),
         "pink_solve_ms_median": float(np.median(pink_ms)),
