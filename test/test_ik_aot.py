@@ -81,6 +81,58 @@ def test_ahead_of_time_step_equals_the_just_in_time_one(
     assert calls[0] >= 900 and frozen_seen > 0
 
 
+def test_every_exported_kernel_equals_the_just_in_time_one(
+    robot: RobotModel, part_map: PartMap, ahead: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The forward kinematics, task rows and pair rows of the build (motion_graph.aot.EXPORTS),
+    called with the solver's own arrays over a seeded tracking run, against numba's."""
+    from motion_graph.ik import collision, forward, tasks
+
+    module = aot.load()
+    assert module is not None
+    assert set(aot.EXPORTS) <= set(dir(module))
+    calls: dict[str, int] = {}
+
+    def both(name: str, jit_fn: Any) -> Any:
+        def run(*args: Any) -> Any:
+            copies = [a.copy(order="K") if isinstance(a, np.ndarray) else a for a in args]
+            got = jit_fn(*args)
+            theirs = getattr(module, name)(*copies)
+            if got is not None:
+                np.testing.assert_allclose(theirs, got, rtol=1e-12, atol=1e-14)
+            for mine, ref in zip(copies, args, strict=True):
+                if isinstance(mine, np.ndarray):
+                    np.testing.assert_allclose(mine, ref, rtol=1e-12, atol=1e-14)
+            calls[name] = calls.get(name, 0) + 1
+            return got
+        return run
+
+    for mod, name in ((forward, "joint_poses"), (forward, "frame_poses"), (tasks, "task_rows")):
+        monkeypatch.setattr(mod, name, both(name, getattr(mod, name)))
+    from motion_graph.ik import kinematics, workspace
+
+    monkeypatch.setattr(kinematics, "joint_poses", forward.joint_poses)
+    monkeypatch.setattr(kinematics, "frame_poses", forward.frame_poses)
+    monkeypatch.setattr(workspace, "task_rows", tasks.task_rows)
+    solver = IkSolver(robot, part_map, IkSettings(compiled=True))
+    rng = np.random.default_rng(20192)
+    q = robot.random_q(rng)
+    goal = robot.random_q(rng)
+    solver.set_target("right_hand", robot.frame_pose(goal, "r_hand")[0])
+    for _ in range(20):
+        q, _ = solver.step(q, dt_s=0.01)
+        solver.task_jacobian(q)
+    w = solver._work
+    cm = w.collision
+    n = robot.nv
+    jc, bc = np.empty((cm.n_pairs, n)), np.empty(cm.n_pairs)
+    cand, dist = np.empty(cm.n_pairs, dtype=np.int64), np.empty(cm.n_pairs)
+    both("pair_rows", collision.pair_rows)(w.kin.joint_poses, w.kin.jacobians, cm.joints, cm.geo,
+                                           cm.support, cm.pairs, w.par, jc, bc, cand, dist)
+    assert calls["joint_poses"] >= 20 and calls["frame_poses"] >= 20
+    assert calls["task_rows"] >= 20 and calls["pair_rows"] == 1
+
+
 def test_a_process_with_the_build_never_imports_numba(ahead: Any) -> None:
     code = ("import sys; from motion_graph.control import BehaviorController; "
             "c = BehaviorController.from_files('greet_and_match'); "
