@@ -16,7 +16,9 @@ and mink's collision-avoidance limit are the same kind)
 (``k`` :attr:`IkSettings.collision_gain` [1/s], ``d_s`` :attr:`IkSettings.collision_margin_m`):
 the bodies may approach at most at a rate proportional to what is left of the margin, so
 the distance decays exponentially toward ``d_s`` and never crosses it (to first order); a
-pair already inside the margin is pushed apart at ``k (d_s - d)``. The step makes a violated
+pair already inside the margin is pushed apart at ``k (d_s - d)``, at most
+:data:`ESCAPE_MPS` (a start inside another link, from a measured posture, moves out in
+about a second instead of jumping at the joints' speed limits). The step makes a violated
 bound an equality at the top of the task hierarchy (:mod:`motion_graph.ik.kernel`).
 
 Distances: capsule-capsule from the segments' closest points (Ericson, *Real-Time Collision
@@ -43,6 +45,9 @@ CAP_CAP, CAP_BOX = 0, 1
 #: capsule radius and half-length [m], the box half extents [m], the bounding radius [m].
 G_OFF, G_RAD, G_HALF, G_BOX, G_BOUND, N_GEO = 0, 16, 17, 18, 21, 22
 _GOLD = 0.5 * (math.sqrt(5.0) - 1.0)
+#: Fastest a pair inside the margin is pushed apart [m/s]: a start in penetration (a
+#: measured posture the body really has) moves out gently, not at the joints' speed limits.
+ESCAPE_MPS = 0.02
 
 
 @njit
@@ -359,7 +364,8 @@ def pair_rows(
                 va += nrm[i] * jac[i, j] + xa[i] * jac[3 + i, j]
                 vb += nrm[i] * jac[i, j] + xb[i] * jac[3 + i, j]
             jc[count, j] = vb * geo_sup[ib, j] - va * geo_sup[ia, j]
-        bc[count] = -k * (d - d_s)
+        bound = -k * (d - d_s)
+        bc[count] = bound if bound <= ESCAPE_MPS else ESCAPE_MPS
         cand[count] = c
         count += 1
     return count
