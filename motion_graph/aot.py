@@ -15,15 +15,15 @@ LLVM in the process.
   file name holds a hash of the kernel's source files, numba's and Python's versions), else
   None: :mod:`motion_graph.jit` then falls back to numba's just-in-time compiler.
 
-The solver's quaternion normalisation (:func:`motion_graph.ik.manifold.unit_balls`) and the
-MuJoCo body's kernels (:mod:`motion_graph.bodies.ball_pd`, the ball joints' PD on SO(3) at
-every physics step, and :mod:`motion_graph.bodies.pd_targets`) are exported by the same
+The MuJoCo body's kernels (:mod:`motion_graph.bodies.ball_pd`, the ball joints' PD on SO(3)
+at every physics step, and :mod:`motion_graph.bodies.pd_targets`) are exported by the same
 module: a process that loads the build does not import numba, so without them they would
 run as plain Python (the ball PD: tens of microseconds a physics step).
 
-The exported function is a thin wrapper that calls the numba dispatcher of ``ik_step``, so
-the step itself is compiled with the dispatcher's own options (numpy's error model) and
-computes what the just-in-time kernel computes (``test/test_ik_aot.py``). It is compiled
+Each exported function (:data:`EXPORTS`: the step and the few other kernels Python calls) is
+a thin wrapper that calls the numba dispatcher of its kernel, so the kernel itself is
+compiled with the dispatcher's own options (numpy's error model) and computes what the
+just-in-time kernel computes (``test/test_ik_aot.py``). It is compiled
 for a generic x86-64 (or the machine's generic architecture), so the build can be copied
 to any machine with the same Python and platform.
 """
@@ -44,6 +44,7 @@ MODULE = "motion_graph_ik_step_aot"
 """Name of the extension module (its ``PyInit_`` symbol)."""
 _PACKAGE = Path(__file__).resolve().parent
 _IK = _PACKAGE / "ik"
+
 
 BODY_KERNELS = ("ball_pd", "pd_targets")
 """The MuJoCo body's kernel modules (:mod:`motion_graph.bodies`), built beside the step."""
@@ -66,22 +67,46 @@ def sources() -> list[Path]:
     ]
 
 
-SIGNATURE = ("i8(f8[:], f8[:,:,:], f8[:,:], f8[:,:], f8[:,:], f8[:,:], f8[:,:], i8[:,:], "
-             "f8[:,:], f8[:,:,:], f8[:,:], f8[:], b1[:], f8[:], f8[:], f8[:], f8, i8[:], "
-             "i8[:,:], f8[:,:], f8[:,:])")
-"""Argument types of the exported step (:func:`motion_graph.ik.kernel.ik_step`'s, in its
-order). Any memory layout: an extension's argument check tests the types and dimensions but
-not the layout, and code compiled for contiguous arrays would read a strided one wrongly;
-strided access costs the step about a microsecond."""
+# Contiguous (C order) arrays; Pinocchio's Jacobian is column-major (F); "A": any layout.
+_F1, _F2, _F3, _I1, _I2 = "f8[::1]", "f8[:,::1]", "f8[:,:,::1]", "i8[::1]", "i8[:,::1]"
+_JAC, _A1 = "f8[::1,:]", "f8[:]"
 
-UNIT_BALLS_SIGNATURE = "f8[:](f8[:], i8[:,:])"
-"""Argument types of :func:`motion_graph.ik.manifold.unit_balls` (the solver calls it)."""
 
-BALL_PD_SIGNATURE = "void(f8[:], f8[:], f8[:], i8[:,:], f8[:,:], f8[:,:], f8[:,:], f8[:,:], f8[:])"
-"""Argument types of :func:`motion_graph.bodies.ball_pd.ball_pd`."""
+def _sig(result: str, *args: str) -> str:
+    return f"{result}({', '.join(args)})"
 
-HINGE_TARGETS_SIGNATURE = "b1(f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], f8[:], i8[:])"
-"""Argument types of :func:`motion_graph.bodies.pd_targets.hinge_targets`."""
+
+EXPORTS: dict[str, tuple[str, str]] = {
+    "ik_step": ("motion_graph.ik.kernel", _sig(
+        "i8", _A1, _F3, _JAC, _F2, _F2, _F2, _F2, _I2, _F2, _F3, _F2, _F1, _I1, _F1, _F1, _F1,
+        "f8", _F2, _F2, _F1, _F3, _I1, _F2, _F2, _I2, _I1, _F1, _F1, _I1, _I2, _F2, _F2)),
+    "joint_poses": ("motion_graph.ik.forward", _sig("void", _A1, _I1, _I1, _F2, _I1, _F3, _F3)),
+    "frame_poses": ("motion_graph.ik.forward", _sig("void", _F3, _I1, _F3, _F3)),
+    "task_rows": ("motion_graph.ik.tasks", _sig(
+        "f8", _F3, _JAC, _F2, _F2, _F2, _F2, _I2, _F2, _F3, _F1, _F2, _F1, _F1, _F1, _F2)),
+    "unit_balls": ("motion_graph.ik.manifold", _sig("f8[::1]", _A1, "i8[:,:]")),
+    "pair_rows": ("motion_graph.ik.collision", _sig(
+        "i8", _F3, _JAC, _I1, _F2, _F2, _I2, _F1, _F2, _F1, _I1, _F1)),
+    # the MuJoCo body's, on MuJoCo's arrays and its own: any layout
+    "ball_pd": ("motion_graph.bodies.ball_pd", _sig(
+        "void", _A1, _A1, _A1, "i8[:,:]", "f8[:,:]", "f8[:,:]", "f8[:,:]", "f8[:,:]", _A1)),
+    "hinge_targets": ("motion_graph.bodies.pd_targets", _sig(
+        "b1", _A1, _A1, _A1, _A1, _A1, _A1, _A1, _A1, _A1, "i8[:]")),
+}
+"""The kernels the build exports: name -> (module, argument types). The kernels Python calls
+each tick (the step, the forward kinematics, the task rows for the diagnostics, the ball
+joints' normalisation), at start (the collision pairs' pruning) and at every physics step
+of the MuJoCo body (its PD).
+
+The layouts are those of the just-in-time variants the solver's own arrays select (its
+work arrays are C-contiguous, Pinocchio's Jacobian column-major); only the postures a
+caller hands in may have any layout. An extension's argument check tests the types and
+dimensions but not the layout, so code compiled for contiguous arrays would read a strided
+one wrongly: the solver makes every array it passes itself (``test/test_ik_aot.py``
+compares every output with the just-in-time kernel's over real solves). Any-layout code
+for all of them cost the step about 5 µs of its ~30 with the collision pairs."""
+SIGNATURE = EXPORTS["ik_step"][1]
+"""Argument types of the exported step."""
 
 
 def _numba_version() -> bytes:
@@ -130,7 +155,7 @@ def find() -> Path | None:
 
 
 def load() -> ModuleType | None:
-    """The built module for the current sources (its ``ik_step``), or None."""
+    """The built module for the current sources (its functions: :data:`EXPORTS`), or None."""
     path = find()
     if path is None:
         return None

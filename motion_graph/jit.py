@@ -78,12 +78,23 @@ def jitable(fn: F) -> F:
 
     For small float-level helpers that belong to a lower layer (the rotation maths of
     :mod:`motion_graph.geometry.swing_twist`): plain Python functions everywhere, compiled
-    into the kernels that call them. Without numba (or ahead of time, where the kernels
-    that call them are compiled already), ``fn`` is returned unchanged.
+    into the kernels that call them. Without numba (or when the kernels run ahead of time),
+    ``fn`` is returned unchanged.
     """
     if _register_jitable is None:
         return fn
     return cast(F, _register_jitable(fn))
+
+
+def ahead(fn: F) -> F:
+    """The ahead-of-time build of kernel ``fn`` when it runs (:data:`AHEAD`), else ``fn``.
+
+    For the kernels :data:`motion_graph.aot.EXPORTS` names: their modules rebind them so,
+    and Python callers get the built function.
+    """
+    if AHEAD is None:
+        return fn
+    return cast(F, getattr(AHEAD, fn.__name__))
 
 
 def is_kernel(obj: object) -> bool:

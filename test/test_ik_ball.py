@@ -111,7 +111,10 @@ def test_step_integrates_on_the_manifold(ik: IkSolver, robot: RobotModel) -> Non
             q = q_next
 
 
-def test_reaches_fk_targets_within_1mm(ik: IkSolver, robot: RobotModel, part_map: PartMap) -> None:
+def test_reaches_fk_targets_within_1mm(robot: RobotModel, part_map: PartMap) -> None:
+    """(Self-collision avoidance off: a random posture may put a forearm inside the torso,
+    and a body-aware IK rightly stops 2 cm short of such a target.)"""
+    ik = IkSolver(robot, part_map, IkSettings(collision=False))
     rng = np.random.default_rng(2)
     for _ in range(20):
         set_targets(ik, robot, robot.random_q(rng))
@@ -121,17 +124,26 @@ def test_reaches_fk_targets_within_1mm(ik: IkSolver, robot: RobotModel, part_map
 
 
 def test_rest_pull_is_the_geodesic_to_the_rest_posture(
-    ik: IkSolver, robot: RobotModel, part_map: PartMap
+    robot: RobotModel, part_map: PartMap
 ) -> None:
-    """Without tasks, dq = k_ns (q_rest ⊖ q) (pinocchio.difference), within the speed limits."""
+    """Without tasks, dq = k_ns (q_rest ⊖ q) (pinocchio.difference), within the speed limits:
+    a hinge's velocity clipped to its limit, a ball joint's angular velocity scaled until
+    every axis is within its limit. (No acceleration limits, as a first step starts from
+    rest, and no collision pairs, which random postures bring within their margin.)"""
+    ik = IkSolver(robot, part_map, IkSettings(effort_fraction=0.0, collision=False))
     rng = np.random.default_rng(8)
     k_ns = ik.settings.nullspace_gain
+    vlim = robot.velocity_limit
     for _ in range(10):
         q = robot.random_q(rng)
         _, dq = ik.step(q, dt_s=0.001)
         pull = k_ns * pin.difference(robot.model, q, part_map.rest_q)
-        scale = min(1.0, float(np.min(robot.velocity_limit / np.maximum(np.abs(pull), 1e-300))))
-        np.testing.assert_allclose(dq, scale * pull, atol=1e-12, rtol=0)
+        want = np.clip(pull, -vlim, vlim)
+        for j in robot.layout.joints:
+            if j.ball is not None:
+                s = slice(j.idx_v, j.idx_v + 3)
+                want[s] = pull[s] / max(1.0, float(np.max(np.abs(pull[s]) / vlim[s])))
+        np.testing.assert_allclose(dq, want, atol=1e-12, rtol=0)
     # ... and it gets there along SO(3): a shoulder turned by 2.5 rad comes back to rest.
     q = np.array(part_map.rest_q)
     _, iq = ball(robot, "r_shoulder")
@@ -152,13 +164,14 @@ def test_weights_and_rest_posture_are_per_ball_joint(robot: RobotModel, part_map
 
 
 def test_heavier_ball_joint_moves_less(robot: RobotModel) -> None:
-    """A ball joint's weight scales its whole angular velocity (isotropic per joint)."""
+    """A ball joint's weight scales its whole angular velocity (isotropic per joint). (No
+    acceleration limits: from rest they would cap the light waist's first step.)"""
     text = (ROOT / "config" / "part_maps" / "ball_character.yaml").read_text()
     light = PartMap.from_string(text.replace("waist: 10.0", "waist: 0.2"), robot)
     heavy = PartMap.from_string(text.replace("waist: 10.0", "waist: 50.0"), robot)
     moved = []
     for pm in (light, heavy):
-        ik = IkSolver(robot, pm)
+        ik = IkSolver(robot, pm, IkSettings(effort_fraction=0.0))
         ik.set_target("right_hand", robot.frame_pose(pm.rest_q, "r_hand")[0] + [0.01, 0.005, 0.01])
         _, dq = ik.step(np.array(pm.rest_q), dt_s=0.01)
         w = joint(robot, "waist")
@@ -167,11 +180,14 @@ def test_heavier_ball_joint_moves_less(robot: RobotModel) -> None:
 
 
 def test_ball_joint_at_its_swing_limit_slides_along_it(
-    ik: IkSolver, robot: RobotModel, part_map: PartMap
+    robot: RobotModel, part_map: PartMap
 ) -> None:
     """A target behind and out to the right: reached only with the shoulder on the edge of
     its swing cone. The swing is frozen outward and slides along the limit, held on it (a
-    clamped-only shoulder chattered on and off the limit and settled 11 mm short)."""
+    clamped-only shoulder chattered on and off the limit and settled 11 mm short).
+    (Without the effort-based acceleration limits: with them the waist, limited to about
+    6 rad/s², takes longer than this run to get there.)"""
+    ik = IkSolver(robot, part_map, IkSettings(effort_fraction=0.0))
     b, iq = ball(robot, "r_shoulder")
     target = np.array([-0.6, -0.5, 1.2])
     ik.set_target("right_hand", target)
@@ -188,9 +204,11 @@ def test_ball_joint_at_its_swing_limit_slides_along_it(
     assert np.abs(dq).max() < 1e-3  # settled, no chatter
 
 
-def test_twist_limit_freezes_the_twist(ik: IkSolver, robot: RobotModel, part_map: PartMap) -> None:
+def test_twist_limit_freezes_the_twist(robot: RobotModel, part_map: PartMap) -> None:
     """The neck turned to its twist limit, the gaze 0.3 rad further: the neck's twist is
-    frozen and the waist turns instead (a clipped neck would leave the gaze short)."""
+    frozen and the waist turns instead (a clipped neck would leave the gaze short).
+    (Without acceleration limits: from rest the waist may gain only 0.06 rad/s a step.)"""
+    ik = IkSolver(robot, part_map, IkSettings(effort_fraction=0.0))
     nb, iq = ball(robot, "neck")
     q = np.array(part_map.rest_q)
     q[iq : iq + 4] = [0.0, 0.0, np.sin(nb.twist_upper / 2), np.cos(nb.twist_upper / 2)]

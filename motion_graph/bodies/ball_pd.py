@@ -83,8 +83,7 @@ def ball_pd(
             ctrl[u + i] = tau + kd * w - g
 
 
-if jit.AHEAD is not None:  # compiled ahead of time (motion_graph.aot), no numba in the process
-    ball_pd = jit.AHEAD.ball_pd
+ball_pd = jit.ahead(ball_pd)  # compiled ahead of time (motion_graph.aot): no numba in the process
 
 
 def warm_up() -> None:

@@ -68,8 +68,7 @@ def hinge_targets(
     return True
 
 
-if jit.AHEAD is not None:  # compiled ahead of time (motion_graph.aot), no numba in the process
-    hinge_targets = jit.AHEAD.hinge_targets
+hinge_targets = jit.ahead(hinge_targets)  # compiled ahead of time (motion_graph.aot): no numba in the process
 
 
 def warm_up() -> None:

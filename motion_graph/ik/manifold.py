@@ -20,11 +20,10 @@ from __future__ import annotations
 
 import math
 
-from motion_graph import jit
 from motion_graph.geometry import FloatArray
 from motion_graph.geometry.swing_twist import quat_between, quat_exp, quat_product
 from motion_graph.ik.layout import IntArray
-from motion_graph.jit import njit
+from motion_graph.jit import ahead, njit
 
 
 @njit
@@ -111,5 +110,5 @@ def unit_balls(q: FloatArray, balls: IntArray) -> FloatArray:
     return out
 
 
-if jit.AHEAD is not None:  # compiled ahead of time (motion_graph.aot): the solver calls it
-    unit_balls = jit.AHEAD.unit_balls
+# the ahead-of-time build when it runs (motion_graph.aot)
+unit_balls = ahead(unit_balls)

@@ -17,6 +17,12 @@ import pinocchio as pin
 from motion_graph import jit
 from motion_graph.geometry import FloatArray, log3
 from motion_graph.ik import kernel, layout
+from motion_graph.ik.collision_model import (
+    CollisionModel,
+    build_collision_model,
+    empty_collision_model,
+)
+from motion_graph.ik.dynamics import AccelerationLimits
 from motion_graph.ik.kinematics import Kinematics
 from motion_graph.ik.layout import Layout
 from motion_graph.ik.manifold import unit_balls
@@ -56,6 +62,11 @@ def pack_settings(settings: IkSettings) -> FloatArray:
     par[layout.P_FLOOR2] = (1e-3 * s.damping) ** 2
     par[layout.P_PASSES] = s.max_limit_passes
     par[layout.P_MARGIN] = s.limit_margin_rad
+    par[layout.P_SAFETY] = s.collision_margin_m
+    par[layout.P_INFLUENCE] = s.collision_influence_m
+    par[layout.P_DAMPER] = s.collision_gain
+    par[layout.P_DYN_REFRESH] = s.dynamics_refresh_rad
+    par[layout.P_PAIR_ACCEL] = 1.0 / s.effort_fraction if s.effort_fraction > 0.0 else 1.0
     return par
 
 
@@ -88,17 +99,25 @@ class Workspace:
     Attributes:
         nq: Posture coordinates.
         n: Velocity columns (``nv``).
-        vec: The per-column vectors (8, n) (``V_*`` rows).
+        vec: The per-column vectors (``N_VEC``, n) (``V_*`` rows).
         par: The scalar parameters (``P_*``).
         qcol: Column -> ``q`` index, -1 for ball joints' columns (n,) int64.
         balls: The ball joints ``(iq, iv, a, b, k)`` (nb, 5) int64.
         ball_lim: Their swing-twist limits (nb, 6).
         rest_quat: Their rest rotations (nb, 4).
         triads: Per IK slot, the aim triad (slots, 3, 3).
-        frozen: The columns frozen at a limit in the last step (n,) bool.
+        frozen: The columns held at a bound in the last step (n,): -1 lower, 1 upper, 0 free.
         frozen_names: Their names (:func:`column_names`).
-        kin: The kinematics.
+        kin: The kinematics (the part frames' and the joints' poses).
         compiled: Whether the step runs compiled.
+        collision: The collision bodies and pairs.
+        q_state: The posture the last step returned and the one the acceleration limits
+            are for (2, nq) (``Q_*`` rows of :mod:`motion_graph.ik.kernel`; NaN: none).
+        motion: The step's motion state (2, n): the last step's velocity [rad/s] and a new
+            start's (``M_*`` rows of :mod:`motion_graph.ik.kernel`).
+        accel: The acceleration limits.
+        dist: Each pair's distance in the last step [m].
+        info: The last step's ``I_*`` figures (:mod:`motion_graph.ik.kernel`).
     """
 
     def __init__(
@@ -129,7 +148,7 @@ class Workspace:
         ).reshape(-1, 4)  # fmt: skip
         weights = np.array(part_map.weights)
         self._inv_vmax = 1.0 / (np.array(robot.velocity_limit) * s.velocity_scale)
-        self.vec = np.zeros((8, n))
+        self.vec = np.zeros((layout.N_VEC, n))
         self.vec[layout.V_REST] = rest
         self.vec[layout.V_WINV] = 1.0 / weights
         self.vec[layout.V_NEG_W] = -weights
@@ -145,13 +164,31 @@ class Workspace:
         self.triads = np.array([aim_triad(sp.axis) for sp in specs], dtype=np.float64).reshape(
             -1, 3, 3
         )
-        self.frozen = np.zeros(n, dtype=np.bool_)
+        self.frozen = np.zeros(n, dtype=np.int64)
         self.frozen_names: tuple[str, ...] = ()
         part_names = tuple(part_map.parts)
-        self.kin = Kinematics(robot.model, tuple(sp.frame_id for sp in part_map.parts.values()))
+        part_frames = tuple(sp.frame_id for sp in part_map.parts.values())
+        self.compiled = s.compiled and jit.ENABLED
+        self.collision: CollisionModel = (
+            build_collision_model(robot, s.collision_influence_m) if s.collision
+            else empty_collision_model(robot.model.nv)
+        )  # fmt: skip
+        cm = self.collision
+        self.kin = Kinematics(robot.model, part_frames, self.compiled)
+        self.dist = np.full(cm.n_pairs, math.inf)
+        self.info = np.zeros(kernel.N_INFO)
+        self.info[kernel.I_MIN_DIST] = math.inf
+        self.q_state = np.full((2, self.nq), np.nan)  # the first step: a new start, no amax
+        self.motion = np.zeros((2, n))
+        #: The pairs held as equalities in the last step (1), by pair.
+        self.pair_on = np.zeros(cm.n_pairs, dtype=np.int64)
+        self.accel = AccelerationLimits(robot, s.effort_fraction)
+        #: Whether :attr:`accel` must be updated before the next step (set by the step).
+        self.dyn_stale = True
+        self._priorities = tuple(sp.priority for sp in specs)
         #: Part poses (parts, 4, 4) handed out by ``part_pose_arrays`` (a copy of the
         #: kinematics' own), and views of their positions and rotations.
-        self.part_h = np.zeros_like(self.kin.poses)
+        self.part_h = np.zeros((len(part_frames), 4, 4))
         self.part_p = self.part_h[:, :3, 3]
         self.part_r = self.part_h[:, :3, :3]
         self._frame_ids = tuple(sp.frame_id for sp in specs)
@@ -160,7 +197,6 @@ class Workspace:
         self.layout = self._new_layout(targets)
         #: The layout of the last step (its ``extra`` is the last damping).
         self.stepped = self.layout
-        self.compiled = s.compiled and jit.ENABLED
         step: Callable[..., Any] = kernel.ik_step
         rows: Callable[..., Any] = task_rows
         unit: Callable[..., Any] = unit_balls
@@ -172,7 +208,7 @@ class Workspace:
             kernel.warm_up()
 
     def _new_layout(self, targets: IkTargets) -> Layout:
-        return Layout(targets, self._frame_ids, self._slot_part, self._support)
+        return Layout(targets, self._frame_ids, self._slot_part, self._support, self._priorities)
 
     def layout_for(self, targets: IkTargets) -> Layout:
         """The layout of the targets' activation state (made again when it changed)."""
@@ -182,10 +218,9 @@ class Workspace:
         return lay
 
     def prepare(self, q: FloatArray, targets: IkTargets, lay: Layout) -> None:
-        """Kinematics at ``q``, the task frames placed and the pose tasks' rotation errors."""
+        """Kinematics at ``q`` and the pose tasks' rotation errors."""
         kin = self.kin
         kin.at(q)
-        kin.place(lay, lay.frame_rows)
         poses = kin.poses
         for ti, slot, row in lay.pose_tasks:
             lay.rot_err[ti] = log3(targets.R[slot].dot(poses[row, :3, :3].T))

@@ -85,6 +85,8 @@ class RobotModel:
         frame_names: Every frame name (links, joints, fixed-joint tip frames).
         base_position: World position of the root link [m].
         base_rotation: World orientation of the root link, shape (3, 3).
+        urdf_xml: The URDF text the model was built from (its collision geometry is read
+            from it), None for a model built otherwise.
     """
 
     def __init__(
@@ -112,6 +114,7 @@ class RobotModel:
                 limit; or the base pose is invalid.
         """
         self.source = source
+        self.urdf_xml: str | None = None
         self.model: Any = pin.Model(model)
         self.name: str = str(self.model.name)
         self._balls = {b.name: b for b in balls}
@@ -221,10 +224,12 @@ class RobotModel:
             raise RobotModelError(f"{source}: invalid URDF: {exc}") from exc
         if balls:
             model = merge_ball_joints(model, balls)
-        return cls(
+        robot = cls(
             model, source=source, base_position=base_position, base_rotation=base_rotation,
             balls=balls,
         )  # fmt: skip
+        robot.urdf_xml = xml
+        return robot
 
     def _check_joints(self) -> None:
         m = self.model
