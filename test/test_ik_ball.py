@@ -282,3 +282,22 @@ def test_compiled_step_agrees_with_python(robot: RobotModel, part_map: PartMap) 
             np.testing.assert_allclose(qf, qr, atol=tol * 0.01 + 1e-15, rtol=0)
             q = qr
     assert frozen > 0
+
+
+def test_joint_distances_measure_a_ball_joint_by_its_rotation_angle(
+    robot: RobotModel, part_map: PartMap
+) -> None:
+    """The controller's tracking error: a ball joint turned by 0.3 rad is 0.3 rad off (its
+    quaternion's coordinates differ by less), a hinge by its angle, the rest by nothing."""
+    q0 = np.array(part_map.rest_q)
+    v = np.zeros(robot.nv)
+    sh, el = joint(robot, "r_shoulder"), joint(robot, "r_elbow")
+    v[sh.idx_v : sh.idx_v + 3] = 0.3 * np.array([0.6, 0.0, 0.8])
+    v[el.idx_v] = 0.1
+    d = robot.joint_distances(q0, robot.integrate(q0, v))
+    names = [j.name for j in robot.layout.joints]
+    assert d.shape == (len(names),)
+    assert d[names.index("r_shoulder")] == pytest.approx(0.3, abs=1e-9)
+    assert d[names.index("r_elbow")] == pytest.approx(0.1, abs=1e-9)
+    others = [x for n, x in zip(names, d, strict=True) if n not in ("r_shoulder", "r_elbow")]
+    assert max(others) < 1e-9

@@ -83,7 +83,8 @@ def ball_pd(
             ctrl[u + i] = tau + kd * w - g
 
 
-ball_pd = jit.ahead(ball_pd)  # compiled ahead of time (motion_graph.aot): no numba in the process
+# compiled ahead of time (motion_graph.aot): no numba in the process
+ball_pd = jit.ahead(ball_pd)
 
 
 def warm_up() -> None:

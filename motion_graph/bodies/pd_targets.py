@@ -68,7 +68,8 @@ def hinge_targets(
     return True
 
 
-hinge_targets = jit.ahead(hinge_targets)  # compiled ahead of time (motion_graph.aot): no numba in the process
+# compiled ahead of time (motion_graph.aot): no numba in the process
+hinge_targets = jit.ahead(hinge_targets)
 
 
 def warm_up() -> None:

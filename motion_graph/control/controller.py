@@ -301,7 +301,7 @@ class BehaviorController:
         m = self.measured
         if last is None or not m.fresh(mono_s, 10.0 * self.settings.period_s):
             return
-        err = np.abs(m.q - last)
+        err = self._engine.robot.joint_distances(last, m.q)
         k = int(np.argmax(err))
         self.tracking_error_rad = float(err[k])
         self.tracking_joint = self.joint_names[k]

@@ -61,9 +61,6 @@ class AccelerationLimits:
         self._model = robot.model
         self._data = robot.model.createData()
         n = robot.nv
-        #: The first column of each ball joint (its three share one limit: the step bounds
-        #: them in a basis that turns with the joint, :mod:`motion_graph.ik.ball_limits`).
-        self._balls = tuple(robot.layout.joints[i].idx_v for i, _ in robot.layout.balls)
         tau = np.array(robot.effort_limit if effort_limit is None else effort_limit, dtype=float)
         self._tau = np.where(np.isfinite(tau) & (tau > 0.0), tau, np.inf)
         self._eta = float(effort_fraction)
@@ -82,8 +79,7 @@ class AccelerationLimits:
         free = self._eta * np.maximum(tau - gravity, _FLOOR * tau)
         with np.errstate(divide="ignore", invalid="ignore"):
             amax = np.where(inertia > 0.0, free / inertia, np.inf)
-        amax = np.where(np.isfinite(amax), amax, np.inf)
-        for iv in self._balls:
-            amax[iv : iv + 3] = amax[iv : iv + 3].min()
-        self.amax[:] = amax
+        # (a ball joint's three: about the axes of its own frame; the step turns them into
+        # its limit basis, motion_graph.ik.kernel.ball_accel)
+        self.amax[:] = np.where(np.isfinite(amax), amax, np.inf)
         return self.amax

@@ -202,6 +202,28 @@ def ball_speed(dq: FloatArray, inv_lim: FloatArray, balls: IntArray) -> None:
 
 
 @njit
+def ball_accel(amax: FloatArray, balls: IntArray, basis: FloatArray) -> FloatArray:
+    """The acceleration limits of the ball joints' columns in their limit bases [rad/s²].
+
+    ``amax`` holds a ball joint's limits about the axes of its own frame (its PD clips the
+    torque per axis, :mod:`motion_graph.bodies.ball_pd`); column ``c`` accelerates about
+    ``B[:, c]``, which takes ``|B_ic|`` of the acceleration about axis ``i``, so its limit
+    is ``min_i amax_i / |B_ic|`` (the other columns' limits are unchanged).
+    """
+    out = amax.copy()
+    for b in range(balls.shape[0]):
+        iv = balls[b, 1]
+        for c in range(3):
+            lim = math.inf
+            for i in range(3):
+                u = abs(basis[b, i, c])
+                if u > 1e-12:
+                    lim = min(lim, amax[iv + i] / u)
+            out[iv + c] = lim
+    return out
+
+
+@njit
 def pair_box(
     ia: int,
     ib: int,
@@ -349,6 +371,8 @@ def ik_step(
         box_inv = inv_lim.copy()
         for b in range(nb):
             box_inv[balls[b, 1] : balls[b, 1] + 3] = 0.0
+    if nb:
+        amax = ball_accel(amax, balls, basis)
     lo = np.empty(n)
     hi = np.empty(n)
     joint_box(qc, dq_prev, lower, upper, lower_in, upper_in, box_inv, amax, dt, True, lo, hi)

@@ -434,6 +434,19 @@ class RobotModel:
         """
         return np.asarray(pin.difference(self.model, self.check_q(q0), self.check_q(q1)))
 
+    def joint_distances(self, q0: ArrayLike, q1: ArrayLike) -> FloatArray:
+        """How far each joint is from ``q0`` to ``q1`` [rad] (one per joint, in ``q`` order).
+
+        A one-angle joint's angle difference; a ball joint's rotation angle between its two
+        orientations (the norm of its part of :meth:`difference`).
+        """
+        q0a, q1a = np.asarray(q0, float), np.asarray(q1, float)
+        if not self.layout.balls:
+            return np.asarray(np.abs(q1a - q0a), dtype=float)
+        d = self.difference(q0a, q1a)
+        return np.array([float(np.linalg.norm(d[j.idx_v : j.idx_v + j.nv]))
+                         for j in self.layout.joints])
+
     def __repr__(self) -> str:
         return (
             f"RobotModel({self.name!r}, nq={self.nq}, nv={self.nv}, source={self.source!r})"
