@@ -350,4 +350,9 @@ def test_ros4hri_persons_body_ids_and_engagement_choose_whom_to_wave_at(start_si
     while "greet" not in world.states and time.monotonic() < deadline:
         publish(EngagementLevel.ENGAGED, 0.2)
     assert "greet" in world.states, world.report()
-    assert world.bindings["bindings"]["person_head"]["current"] == "anna"
+    # ~/bindings is rebuilt every 0.2 s and may reach this observer after /state
+    deadline = time.monotonic() + 2.0
+    while (world.bindings["bindings"]["person_head"]["current"] != "anna"
+           and time.monotonic() < deadline):
+        publish(EngagementLevel.ENGAGED, 0.1)
+    assert world.bindings["bindings"]["person_head"]["current"] == "anna", world.bindings
