@@ -24,7 +24,7 @@ from rclpy.node import Node
 from rclpy.subscription import Subscription
 from std_msgs.msg import String
 
-from motion_graph.control.humans import TrackedHumans
+from motion_graph.control.humans import MAX_IDS, TrackedHumans
 from motion_graph.ros import qos
 from motion_graph.ros.conversions import (
     ENGAGEMENT_TYPE,
@@ -84,7 +84,10 @@ class HriInput:
 
     def _on_bodies(self, msg: object) -> None:
         ids = self._ids(msg, TRACKED_BODIES_TOPIC)
-        if ids is not None:
+        # A tracker repeats the list at its frame rate: the control tick's lock only when it
+        # changed (a callback of the executor, at normal priority, must not hold the lock
+        # the real-time tick waits for while another process preempts it)
+        if ids is not None and self.humans.bodies != frozenset(ids[:MAX_IDS]):
             with self.lock:
                 self.humans.set_bodies(ids)
 
@@ -92,6 +95,9 @@ class HriInput:
         ids = self._ids(msg, TRACKED_PERSONS_TOPIC)
         if ids is None:
             return
+        known = self.humans.persons
+        if known is not None and list(known) == list(dict.fromkeys(ids))[:MAX_IDS]:
+            return  # the same list again (see _on_bodies)
         with self.lock:
             self.humans.set_persons(ids)
         for pid in [p for p in self._per_person if p not in ids]:
