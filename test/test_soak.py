@@ -41,6 +41,8 @@ pytest.importorskip("mujoco")
 
 from _ros_helpers import REPO, Probe
 
+from motion_graph.bench.ros_node import rss_mb
+
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
 
 DURATION_S = float(os.environ.get("MOTION_GRAPH_SOAK_S", "600"))
@@ -91,16 +93,6 @@ def _children(root: int) -> dict[int, str]:
                 found[pid] = module.rsplit(".", 1)[-1] if module else f"pid {pid}"
                 todo.append(pid)
     return found
-
-
-def _rss_mb(pid: int) -> float | None:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    except OSError:
-        return None
-    return None
 
 
 def _random_point(rng: random.Random, box: tuple[tuple[float, float], ...]) -> list[float]:
@@ -194,7 +186,7 @@ def test_soak_demo() -> None:
                 if now >= next_sample:
                     next_sample += SAMPLE_PERIOD_S
                     for pid, name in procs.items():
-                        mb = _rss_mb(pid)
+                        mb = rss_mb(pid)
                         assert mb is not None, f"{name} (pid {pid}) died\n{world.report()}"
                         rss.setdefault(name, []).append((now - t0, mb))
                 if now >= next_move:
