@@ -133,10 +133,8 @@ PARAMETERS = (
               "middleware's threads (Fast DDS names them dds.*; they receive /tf and "
               "/joint_states): below the control thread, so they never delay a tick, above "
               "normal processes, so the inputs are not held back on a busy machine; their load "
-              "grows with the message rate; also of the Python threads that run the node's "
-              "callbacks (the main thread and the executor's workers: they take the GIL and "
-              "the tick's lock); refused: a warning; 0: leave them to other_threads_nice; "
-              "read at activate", "int", min=0, max=99),
+              "grows with the message rate; refused: a warning; 0: leave them to "
+              "other_threads_nice; read at activate", "int", min=0, max=99),
     ParamSpec("python_switch_interval_s", 0.0005, "sys.setswitchinterval for the process: "
               "how long another Python thread may keep the GIL while the woken control "
               "thread waits (Python's default 0.005 is a whole period at 200 Hz); 0: leave "
