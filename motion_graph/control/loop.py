@@ -104,34 +104,6 @@ def set_threads_fifo(prefix: str, priority: int) -> tuple[int, str]:
     return changed, ""
 
 
-def set_python_threads_fifo(priority: int, skip: set[int]) -> tuple[int, str]:
-    """Put the main thread and the executor's workers into ``SCHED_FIFO`` at ``priority``.
-
-    They run the node's callbacks (parameters, services, events), which take the GIL and
-    the tick's lock: at normal priority another process can preempt one of them while it
-    holds either, and the real-time tick then waits for it (tens of ms on a busy machine).
-    Workers the main thread starts later inherit its scheduling. ``skip``: native thread
-    ids to leave alone (the control thread sets its own).
-
-    Returns:
-        How many threads were changed, and "" or the error that stopped it.
-    """
-    changed = 0
-    for t in threading.enumerate():
-        if t.native_id is None or t.native_id in skip:
-            continue
-        if t is not threading.main_thread() and not t.name.startswith("ThreadPoolExecutor"):
-            continue
-        try:
-            os.sched_setscheduler(t.native_id, os.SCHED_FIFO, os.sched_param(priority))
-            changed += 1
-        except ProcessLookupError:  # the thread ended meanwhile
-            continue
-        except OSError as exc:
-            return changed, f"{type(exc).__name__}: {exc}"
-    return changed, ""
-
-
 class ControlLoop:
     """Calls ``tick(missed)`` every ``period_s`` from its own thread until :meth:`stop`.
 
@@ -238,8 +210,7 @@ class LoopScheduling:
         priority: ``SCHED_FIFO`` priority of the control thread (1..99), 0: normal.
         other_threads_nice: Nice value of the process's other threads, 0: leave them.
         middleware_priority: ``SCHED_FIFO`` priority of the threads named
-            ``middleware_prefix...`` (they deliver the inputs) and of the Python threads
-            that run the node's callbacks (:func:`set_python_threads_fifo`), 0: leave them.
+            ``middleware_prefix...`` (they deliver the inputs), 0: leave them.
         middleware_prefix: Name prefix of the middleware's threads.
         switch_interval_s: :func:`sys.setswitchinterval` for the process [s], 0: leave it.
     """
@@ -285,8 +256,6 @@ def start_control_loop(
     middleware, n = scheduling.middleware_priority, 0
     if middleware > 0:
         n, err = set_threads_fifo(scheduling.middleware_prefix, middleware)
-        if not err:
-            _, err = set_python_threads_fifo(middleware, {loop.native_id or -1})
         if err:
             warnings.append(f"could not run the middleware threads at SCHED_FIFO {middleware} "
                             f"({err}): inputs may arrive late on a busy machine")

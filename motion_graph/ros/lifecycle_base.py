@@ -20,8 +20,6 @@ stops waiting for it: the process exits at once, the half-done work is dropped.
 
 from __future__ import annotations
 
-import contextlib
-import os
 import threading
 import traceback
 import weakref
@@ -214,10 +212,6 @@ class ReleasingLifecycleNode(LifecycleNode):
         box: list[Any] = []
 
         def run() -> None:
-            # Seconds of work at normal priority, though the executor's thread that starts
-            # it may run at SCHED_FIFO (motion_graph.control.loop.set_python_threads_fifo).
-            with contextlib.suppress(OSError):
-                os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
             try:
                 box.append((True, work()))
             except BaseException as exc:
