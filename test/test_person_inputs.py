@@ -91,6 +91,36 @@ def test_frame_inputs_reject_a_wrist_that_jumps_100_m(character) -> None:
     assert inputs.glitches.rejected == 1
 
 
+def test_a_person_pose_holds_for_its_paths_latest_common_time(character) -> None:
+    """Under a camera whose newest sample is older than the wrist's, the lookup interpolates
+    the wrist back to the camera's stamp: the pose carries that time, not the wrist's own."""
+    robot, part_map = character
+    engine = load_engine(behavior_file("hand_match"), robot, part_map)
+    buf = FrameBuffer()
+    inputs = FrameInputs(buf)
+    inputs.bind(engine)
+    for t in (1.0, 1.3):
+        buf.set_transform("world", "camera", (0.0, 0.0, 1.5), IDENT, t)
+    buf.set_transform("camera", "r_wrist_1", (0.45, -0.2, -0.3), IDENT, 1.0)
+    inputs.fill(engine.inputs, 1.0)
+    # The tracker's next skeleton is a 100 m glitch 0.3 s later; the camera's sample of
+    # 1.3 s came 1 ms before the wrist's (1.301 s), so the wrist at 1.3 s is 99.67 % of
+    # the way: rejected, however much time passed since 1.0 s.
+    buf.set_transform("camera", "r_wrist_1", (100.45, -0.2, -0.3), IDENT, 1.301)
+    inputs.fill(engine.inputs, 1.31)
+    wrist = engine.inputs.people["1"]["r_wrist"]
+    assert wrist.stamp_s == 1.0 and inputs.glitches is not None and inputs.glitches.rejected == 1
+    # The good skeleton again: at the camera's stamp (1.6 s) the wrist is interpolated
+    # 0.299 / 0.3 of the way back from the glitch, 0.33 m from the last good pose. By the
+    # camera's stamp that is within 5 m/s x 0.6 s + 0.05 m: it is taken, with that stamp.
+    buf.set_transform("world", "camera", (0.0, 0.0, 1.5), IDENT, 1.6)
+    buf.set_transform("camera", "r_wrist_1", (0.45, -0.2, -0.3), IDENT, 1.601)
+    inputs.fill(engine.inputs, 1.61)
+    wrist = engine.inputs.people["1"]["r_wrist"]
+    assert wrist.stamp_s == pytest.approx(1.6, abs=1e-12)
+    np.testing.assert_allclose(wrist.pose.p, [0.45 + 100.0 * 0.001 / 0.3, -0.2, 1.2], atol=1e-9)
+
+
 # ---- ROS4HRI tracked bodies and persons
 
 

@@ -140,13 +140,16 @@ class _Tracker:
         from hri_msgs.msg import IdsList
 
         ident = np.eye(3)
-        send = self.obs.send_transform
-        send("world", "camera", Pose(np.array([0.0, 0.0, 1.5]), ident))
+        frames = [("world", "camera", Pose(np.array([0.0, 0.0, 1.5]), ident))]
         for bid in ("7",):  # body frame at the hips, the rest under it (REP-155)
-            send("camera", f"body_{bid}", Pose(np.array([body[0], body[1], -0.55]), ident))
-            send(f"body_{bid}", f"head_{bid}", Pose(np.array([0.0, 0.0, 0.65]), ident))
             hips = np.array([body[0], body[1], 0.95])
-            send(f"body_{bid}", f"r_wrist_{bid}", Pose(wrist - hips, ident))
+            frames += [
+                ("camera", f"body_{bid}", Pose(np.array([body[0], body[1], -0.55]), ident)),
+                (f"body_{bid}", f"head_{bid}", Pose(np.array([0.0, 0.0, 0.65]), ident)),
+                (f"body_{bid}", f"r_wrist_{bid}", Pose(wrist - hips, ident))]
+        # one message, one stamp, as a skeleton tracker sends a frame's skeleton (sent one by
+        # one, a slow test would put milliseconds between the camera's and the wrist's stamp)
+        self.obs.send_transforms(frames)
         self.pub.publish(IdsList(ids=ids))
 
     def run(self, seconds: float, ids: list[str], body: tuple[float, float],

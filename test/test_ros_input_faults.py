@@ -260,7 +260,11 @@ class TestOneMotionNode:
         t_one = time.monotonic()
         _follow(watch)
         assert time.monotonic() - t_one > 0.9  # not before the window passed
-        d = watch.diag_after(time.monotonic(), watch.send)
+        # No conflict is reported once the window has passed since the last camera stamp
+        # (before t_one). The two senders' messages are not ordered: one of the camera's that
+        # DDS delivers after the world's again is one more switch, reported until its stamp
+        # is 1 s old. So the diagnostics looked at are sent 1.5 s after t_one.
+        d = watch.diag_after(max(time.monotonic(), t_one + 1.5), watch.send)
         assert d["tf frames with two parents"] == "", d
         # It never stopped ticking: 200 Hz over the whole test, give or take the 1 % allowed.
         ticks = int(d["ticks total"]) - ticks_before

@@ -202,7 +202,7 @@ class FrameInputs:
         """The ROS4HRI frame ``person_<id>`` in the world, None when unknown or too old."""
         frame = f"person_{person_id}"
         try:
-            stamp = self.buffer.latest_stamp(frame)
+            stamp = self.buffer.latest_common_time(self.world_frame, frame)
             if stamp is not None and t_s - stamp > self.person_timeout_s:
                 return None
             T_world_from_frame = self.buffer.lookup(self.world_frame, frame)
@@ -239,6 +239,11 @@ class FrameInputs:
                     if stamp is None or t_s - stamp <= self.person_timeout_s:
                         self.person_frames_two_parents += 1  # ambiguous: where is it? lost
                     continue
+                # The time the pose holds for is the path's latest common time: under a
+                # camera whose newest sample is older, the wrist is interpolated back to it,
+                # and its own newest stamp would pass that pose off as newer (the glitch
+                # filter would then allow it a longer, faster leap).
+                stamp = buf.latest_common_time(world, frame)
                 T_world_from_frame = buf.lookup(world, frame)
             except FrameLoopError as exc:
                 people.append(_Looked(pid, part, stamp, None, tuple(exc.cycle)))

@@ -391,8 +391,14 @@ class Observer:
 
     def send_transform(self, parent: str, child: str, pose: Pose) -> float:
         """Publish one transform on ``/tf`` stamped now; return the stamp [s]."""
+        return self.send_transforms([(parent, child, pose)])
+
+    def send_transforms(self, transforms: Sequence[tuple[str, str, Pose]]) -> float:
+        """Publish ``(parent, child, pose)`` transforms in one ``/tf`` message, all stamped
+        now, as a tracker publishes a skeleton; return the stamp [s]."""
         if self._tf_out is None:
             self._tf_out = TfBroadcaster(self.node)
         stamp = self.node.get_clock().now().to_msg()
-        self._tf_out.send_transform(pose_to_transform_msg(pose, parent, child, stamp))
+        self._tf_out.send_transform([pose_to_transform_msg(pose, parent, child, stamp)
+                                     for parent, child, pose in transforms])
         return time_to_s(stamp)
