@@ -394,8 +394,10 @@ class Observer:
         return self.send_transforms([(parent, child, pose)])
 
     def send_transforms(self, transforms: Sequence[tuple[str, str, Pose]]) -> float:
-        """Publish ``(parent, child, pose)`` transforms in one ``/tf`` message, all stamped
-        now, as a tracker publishes a skeleton; return the stamp [s]."""
+        """Publish ``(parent, child, pose)`` transforms in one ``/tf`` message, stamped now.
+
+        All share the stamp, as in a tracker's skeleton. Returns the stamp [s].
+        """
         if self._tf_out is None:
             self._tf_out = TfBroadcaster(self.node)
         stamp = self.node.get_clock().now().to_msg()
