@@ -7,7 +7,8 @@ random moment: half of the kills at any point of the save loop, half just after 
 temporary file appears (a random 0-4 ms later: inside the write / fsync / rename). After each
 kill the file on disk must be the last acknowledged version or the one in flight, byte for
 byte (never a part of one, never empty), and must load as a behaviour; on restart the
-editor removes the temporary file the kill left and serves the file again.
+editor removes the temporary file the kill left and serves the file again. There are
+20 kills, or more (up to 80) until one of the aimed ones has hit a write.
 
 A second test races several clients' saves against one ``base_hash``: exactly one wins.
 
@@ -45,6 +46,7 @@ REPO = Path(__file__).resolve().parents[1]
 NAME = "wave.yaml"
 SEED = 20260813
 KILLS = 20
+MAX_KILLS = 80
 PAD_LINES = 8800  # ~0.9 MB of comment: under the 1 MiB a behaviour file may have
 WRITE_WINDOW_S = 0.004  # a 0.9 MB write + fsync + rename takes ~3 ms on this ext4
 _SERVING = re.compile(r"editor: serving http://127\.0\.0\.1:(\d+)/")
@@ -171,7 +173,10 @@ def test_sigkill_mid_save_leaves_a_whole_version(tmp_path: Path) -> None:
     stray_total = 0
     editor = Editor(folder, log)
     try:
-        for i in range(KILLS):
+        i = -1
+        # at least KILLS; more (up to MAX_KILLS) until an aimed kill has hit a write: on a
+        # slow machine seeing the temporary file and killing can take longer than a write
+        while (i := i + 1) < KILLS or (stray_total == 0 and i < MAX_KILLS):
             saver = Saver(editor, k, acked)
             saver.start()
             if i % 2:  # aimed: inside the write of a save
@@ -211,7 +216,7 @@ def test_sigkill_mid_save_leaves_a_whole_version(tmp_path: Path) -> None:
         code = editor.stop()
     finally:
         editor.kill()
-    print(f"{KILLS} kills after {k - 1} saves sent: {outcomes}")
+    print(f"{len(outcomes)} kills after {k - 1} saves sent: {outcomes}")
     assert code == 0, log.read_text()
     assert "Traceback" not in log.read_text(), log.read_text()
     # The aimed kills must have hit a save between its temporary file and the rename, or
