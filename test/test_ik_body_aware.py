@@ -159,3 +159,40 @@ def test_velocity_boxes_hold_joints_and_the_hand_stays_on_target(
         q, dq = ik.step(q, dt_s=0.005)
         assert np.all(np.abs(dq) <= robot.velocity_limit * (1 + 1e-9))
     assert np.linalg.norm(robot.frame_pose(q, "r_hand")[0] - target) < 1e-3
+
+
+def test_the_box_broad_phase_is_a_lower_bound_of_coals_distance() -> None:
+    """``box_gap`` (the gap along one of a box's axes) never exceeds coal's exact
+    segment-box distance, and equals it for a segment facing a face."""
+    from motion_graph.ik.collision import G_BOX, N_GEO, box_gap
+
+    rng = np.random.default_rng(11)
+    box = coal.Box(0.3, 0.2, 0.5)  # full sizes [m]
+    gb = np.zeros(N_GEO)
+    gb[G_BOX:G_BOX + 3] = (0.15, 0.1, 0.25)
+    r_tiny = 1e-9  # a capsule this thin is its segment
+    checked = 0
+    for _ in range(400):
+        rot = pin.exp3(rng.normal(size=3))
+        org = rng.uniform(-0.5, 0.5, 3)
+        tb = np.eye(4)
+        tb[:3, :3], tb[:3, 3] = rot, org
+        a, b = rng.uniform(-0.8, 0.8, (2, 3))
+        seg = np.array([[a, b]])
+        bound = box_gap(seg, 0, tb, gb)
+        mid, axis = 0.5 * (a + b), b - a
+        length = float(np.linalg.norm(axis))
+        z = axis / length
+        x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+        x /= np.linalg.norm(x)
+        cap_rot = np.column_stack([x, np.cross(z, x), z])
+        ref = coal.distance(coal.Capsule(r_tiny, length), coal.Transform3s(cap_rot, mid),
+                            box, coal.Transform3s(rot, org),
+                            coal.DistanceRequest(), coal.DistanceResult())
+        if ref > 1e-6:
+            assert bound <= ref + 1e-6, (bound, ref)
+            checked += 1
+    assert checked > 200
+    # A segment parallel to the +x face, 0.2 m out: the bound is the distance.
+    seg = np.array([[[0.35, -0.05, -0.1], [0.35, 0.05, 0.1]]])
+    assert box_gap(seg, 0, np.eye(4), gb) == pytest.approx(0.2, abs=1e-12)

@@ -26,7 +26,8 @@ Detection*, 5.1.9); capsule-box by minimising the signed point-box distance alon
 segment (convex in the segment parameter: golden-section search to 1e-9 of the length).
 Penetration gives a negative distance (signed for capsule-box, the segments' distance minus
 the radii for capsule-capsule). The bodies' bounding capsules skip pairs farther apart than
-``d_i`` before any of that (the bodies' bounding capsules: a box's contains it).
+``d_i`` before any of that (the bodies' bounding capsules: a box's contains it), and for a
+capsule-box pair so does the gap along one of the box's axes (:func:`box_gap`).
 """
 
 from __future__ import annotations
@@ -138,6 +139,30 @@ def segment_gap(seg: FloatArray, i: int, k: int) -> float:
     wy = ry + s * d1y - t * d2y
     wz = rz + s * d1z - t * d2z
     return math.sqrt(wx * wx + wy * wy + wz * wz)
+
+
+@njit
+def box_gap(seg: FloatArray, i: int, tb: FloatArray, gb: FloatArray) -> float:
+    """A lower bound [m] of the distance from segment ``seg[i]`` to a box (pose ``tb``).
+
+    The largest gap between the segment's and the box's extents along one of the box's
+    axes (the distance of two convex sets is at least their gap along any direction), 0
+    where they overlap on all three. No arrays are made: a broad phase of :func:`pair_rows`
+    tighter than the box's bounding capsule (a torso's reaches well past its faces).
+    """
+    ox, oy, oz = tb[0, 3], tb[1, 3], tb[2, 3]
+    ux, uy, uz = seg[i, 0, 0] - ox, seg[i, 0, 1] - oy, seg[i, 0, 2] - oz
+    vx, vy, vz = seg[i, 1, 0] - ox, seg[i, 1, 1] - oy, seg[i, 1, 2] - oz
+    best = 0.0
+    for k in range(3):
+        ax, ay, az = tb[0, k], tb[1, k], tb[2, k]  # the box's axis k, in the world
+        u = ux * ax + uy * ay + uz * az
+        v = vx * ax + vy * ay + vz * az
+        h = gb[G_BOX + k]
+        g = max(min(u, v) - h, -h - max(u, v))
+        if g > best:
+            best = g
+    return best
 
 
 @njit
@@ -345,8 +370,11 @@ def pair_rows(
     count = 0
     for c in range(pairs.shape[0]):
         ia, ib, mode = pairs[c, 0], pairs[c, 1], pairs[c, 2]
-        # The (bounding) capsules contain the bodies: their distance is a lower bound.
+        # The (bounding) capsules contain the bodies: their distance is a lower bound;
+        # for a box, so is the gap along one of its axes (tighter near its faces).
         gap = segment_gap(seg, ia, ib) - geo[ia, G_RAD] - geo[ib, G_RAD]
+        if gap < d_i and mode == CAP_BOX:
+            gap = max(gap, box_gap(seg, ia, poses[ib], geo[ib]) - geo[ia, G_RAD])
         if gap >= d_i:
             dist[c] = gap
             continue
