@@ -145,14 +145,18 @@ def segment_gap(seg: FloatArray, i: int, k: int) -> float:
 def box_gap(seg: FloatArray, i: int, tb: FloatArray, gb: FloatArray) -> float:
     """A lower bound [m] of the distance from segment ``seg[i]`` to a box (pose ``tb``).
 
-    The largest gap between the segment's and the box's extents along one of the box's
-    axes (the distance of two convex sets is at least their gap along any direction), 0
-    where they overlap on all three. No arrays are made: a broad phase of :func:`pair_rows`
-    tighter than the box's bounding capsule (a torso's reaches well past its faces).
+    The largest gap between the segment's and the box's extents along one of six axes: the
+    box's three, and the segment's direction crossed with each of them (near an edge or a
+    corner). The distance of two convex sets is at least their gap along any direction; 0
+    where they overlap along all six. No arrays are made: a broad phase of
+    :func:`pair_rows` tighter than the box's bounding capsule (a torso's reaches well past
+    its faces).
     """
     ox, oy, oz = tb[0, 3], tb[1, 3], tb[2, 3]
     ux, uy, uz = seg[i, 0, 0] - ox, seg[i, 0, 1] - oy, seg[i, 0, 2] - oz
     vx, vy, vz = seg[i, 1, 0] - ox, seg[i, 1, 1] - oy, seg[i, 1, 2] - oz
+    dx, dy, dz = vx - ux, vy - uy, vz - uz
+    hx, hy, hz = gb[G_BOX], gb[G_BOX + 1], gb[G_BOX + 2]
     best = 0.0
     for k in range(3):
         ax, ay, az = tb[0, k], tb[1, k], tb[2, k]  # the box's axis k, in the world
@@ -162,6 +166,16 @@ def box_gap(seg: FloatArray, i: int, tb: FloatArray, gb: FloatArray) -> float:
         g = max(min(u, v) - h, -h - max(u, v))
         if g > best:
             best = g
+        # n = d x axis_k: the segment projects to one point, the box to +-sum h_j |n . e_j|
+        nx, ny, nz = dy * az - dz * ay, dz * ax - dx * az, dx * ay - dy * ax
+        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if nn > 1e-12:
+            w = 0.0
+            for j, hj in ((0, hx), (1, hy), (2, hz)):
+                w += hj * abs(nx * tb[0, j] + ny * tb[1, j] + nz * tb[2, j])
+            g = (abs(ux * nx + uy * ny + uz * nz) - w) / nn
+            if g > best:
+                best = g
     return best
 
 
