@@ -222,3 +222,36 @@ def test_part_targets_track_their_graph_outputs_every_tick(character):
                 last_valid[name] = st.target_p.copy()
     assert {"hand_goal", "hand_rest", "look_at_hand", "look_ahead"} <= targets_seen
     assert held > 100 and moved > 100, (held, moved)
+
+
+@pytest.mark.parametrize("mood", [0.0, 1.0])
+def test_a_mood_step_mid_wave_moves_the_hand_through_its_trajectories(character, mood):
+    """The mood parameter jumps from 0.5 while the hand waves: the wave's targets move 0.22 m
+    at once, and the hand's planned path moves there smoothly. A minimum-jerk motion over a
+    distance D in T has peak speed 1.875 D / T and peak acceleration 5.77 D / T^2; with D the
+    farthest apart two of the swing's targets ever are (both moods) and T its motions' 0.35 s,
+    neither may be exceeded while it swings (a target jump into the path would be D / dt per
+    tick, hundreds of times more)."""
+    robot, part_map = character
+    log = run_behavior(behavior_file("wave"), person=demo_person(), duration_s=6.0, robot=robot,
+                       part_map=part_map, params={"mood": 0.5},
+                       param_schedule=[(3.0, "mood", mood)])
+    waving = np.isin(np.array(log.states), ["wave_out", "wave_in"])
+    assert waving[log.t < 3.0].any() and waving[log.t > 3.0].any()  # it waved around the step
+    p = log.desired["right_hand"]
+    ok = log.target_valid["right_hand"] & waving
+    targets = np.unique(np.round(log.target["right_hand"][ok], 6), axis=0)
+    d_max = max(np.linalg.norm(a - b) for a, b in itertools.combinations(targets, 2))
+    t_min = 0.35
+    dt = np.diff(log.t)
+    v = np.linalg.norm(np.diff(p, axis=0), axis=1) / dt
+    acc = np.linalg.norm(np.diff(np.diff(p, axis=0), axis=0), axis=1) / dt[1:] ** 2
+    after = log.t[1:] > 3.0
+    v, acc = v[waving[1:]], acc[waving[2:]]  # while it waves (greet and lower have their own)
+    after = after[waving[1:]]
+    assert v[after].max() < 1.875 * d_max / t_min, (v[after].max(), d_max)
+    assert acc.max() < 5.7735 * d_max / t_min**2, (acc.max(), d_max)
+    # the step did reach the wave: its height changed toward the new mood
+    z_before = p[(log.t > 2.0) & (log.t < 3.0), 2].mean()
+    z_after = p[(log.t > 4.0) & (log.t < 5.0), 2].mean()
+    assert (z_after - z_before) * (mood - 0.5) > 0.05, (z_before, z_after)
