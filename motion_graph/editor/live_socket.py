@@ -300,6 +300,9 @@ class LiveEndpoint:
                     why = queue.put(command)
                     if why is not None:
                         await send({"type": "error", "message": why})
+                    # Let the worker take it: buffered messages are received without a
+                    # pause, and a fast sender would otherwise starve the commands.
+                    await anyio.sleep(0)
             except (WebSocketDisconnect, RuntimeError, OSError):
                 pass  # the client went away (or the server is closing)
             finally:
