@@ -27,7 +27,7 @@ segment (convex in the segment parameter: golden-section search to 1e-9 of the l
 Penetration gives a negative distance (signed for capsule-box, the segments' distance minus
 the radii for capsule-capsule). The bodies' bounding capsules skip pairs farther apart than
 ``d_i`` before any of that (the bodies' bounding capsules: a box's contains it), and for a
-capsule-box pair so does the gap along one of the box's axes (:func:`box_gap`).
+capsule-box pair so does their gap along six axes (:func:`box_gap`).
 """
 
 from __future__ import annotations
@@ -385,7 +385,7 @@ def pair_rows(
     for c in range(pairs.shape[0]):
         ia, ib, mode = pairs[c, 0], pairs[c, 1], pairs[c, 2]
         # The (bounding) capsules contain the bodies: their distance is a lower bound;
-        # for a box, so is the gap along one of its axes (tighter near its faces).
+        # for a box, so is the gap along six axes (tighter than its bounding capsule).
         gap = segment_gap(seg, ia, ib) - geo[ia, G_RAD] - geo[ib, G_RAD]
         if gap < d_i and mode == CAP_BOX:
             gap = max(gap, box_gap(seg, ia, poses[ib], geo[ib]) - geo[ia, G_RAD])
