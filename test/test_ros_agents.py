@@ -271,9 +271,13 @@ def test_the_handover_completes_with_two_simulated_people(start_sim) -> None:
     # at 8 s, within reach of the right hand, for 10 s
     world = start_sim("handover", body="kinematic", people=["1:left", "2:right"],
                       person_start_s=6.0, person_loop=False)
-    time.sleep(1.0)
-    assert world.states == ["idle"], world.report()  # nobody chosen yet
+    deadline = time.monotonic() + 10.0  # both people seen (a loaded host starts slowly)
+    while (sorted(world.bindings.get("people", [])) != ["1", "2"]
+           and time.monotonic() < deadline):
+        time.sleep(0.05)
     assert sorted(world.bindings["people"]) == ["1", "2"]
+    time.sleep(0.5)
+    assert world.states == ["idle"], world.report()  # nobody chosen yet
     world.choose_person("2")
     assert world.wait_for_state("wave_out", 15.0), world.report()
     # the object (in the hand) is at the person's hand when it is released: the hand-wrist
@@ -286,7 +290,9 @@ def test_the_handover_completes_with_two_simulated_people(start_sim) -> None:
         if wrist is not None:
             seen.append((time.monotonic(), world.part_distance("right_hand", wrist)))
     assert "released" in world.emitted, world.report()
-    states = world.states  # (a one-tick state may be missed: /state keeps the last one)
+    # the event and the state come on two topics: on a loaded host /state can come later
+    assert world.wait_for_state("release", 5.0), world.report()
+    states = world.states
     for a, b in (("greet", "offer"), ("offer", "release")):
         assert states.index(a) < states.index(b), states
     last_s = time.monotonic() - 1.0
