@@ -106,6 +106,14 @@ def run_node(
             ``MultiThreadedExecutor`` (for a node whose services answer during its long
             callbacks, see :mod:`motion_graph.ros.lifecycle_base`).
     """
+    previous_sigint = None
+    if threading.current_thread() is threading.main_thread():
+        # Ctrl-C ends the spin through rclpy's own handler (it shuts the context down, and
+        # the spin raises ExternalShutdownException). Python's default handler would also
+        # raise KeyboardInterrupt at whatever bytecode runs then: inside rclpy's Task
+        # constructor that left a half-made Future whose __del__ printed a traceback, and it
+        # could cut short the clean-up below. rclpy chains to this no-op instead.
+        previous_sigint = signal.signal(signal.SIGINT, lambda *_: None)
     rclpy.init(args=None if args is None else list(args))
     made: list[N] = []
 
@@ -142,4 +150,6 @@ def run_node(
             node.destroy_node()
         rclpy.try_shutdown()
         undo_signals()
+        if previous_sigint is not None:
+            signal.signal(signal.SIGINT, previous_sigint)
     return code
