@@ -90,7 +90,13 @@ def test_a_bind_moves_the_hand_to_the_newly_bound_person_without_a_jump(
     t0 = world.observer.now_s()
     world.bind("wrist", "2")
     ts, ps = _hand_path(world, 2.0)
-    speed = np.linalg.norm(np.diff(ps, axis=0), axis=1) / np.maximum(np.diff(ts), 1e-3)
+    # The speed over 0.1 s spans: a loaded sim_node stamps some postures a tick early or
+    # late, which doubles a single 20 ms sample's speed; a jump of the hand to the new
+    # wrist would still be its whole distance within one span.
+    later = np.searchsorted(ts, ts + 0.1)
+    ok = later < len(ts)
+    i, j = np.flatnonzero(ok), later[ok]
+    speed = np.linalg.norm(ps[j] - ps[i], axis=1) / (ts[j] - ts[i])
     dist = float(np.linalg.norm(WRIST_2 - WRIST_1))
     assert speed.max() < 2 * 1.875 * dist / 1.0, f"peak {speed.max():.2f} m/s\n{world.report()}"
     # within the motion's duration (1 s) plus the set's and the samples' latency (0.3 s)
@@ -242,9 +248,12 @@ def test_the_freeze_option_holds_the_target_through_a_state(start_sim, tmp_path:
         if seen is not None and np.linalg.norm(seen - WRIST_1) < 1e-6:
             break
         time.sleep(0.05)
-    time.sleep(0.3)  # ... and what the motion node has read
-    world.send_event("go")
-    assert world.wait_for_state("hold", 20.0), world.report()
+    # 'go' counts only while the node has the wrist (the guard): on a loaded host it may
+    # not have read it yet when the first one comes, so it is sent until the state changes
+    deadline = time.monotonic() + 20.0
+    while not world.wait_for_state("hold", 0.5) and time.monotonic() < deadline:
+        world.send_event("go")
+    assert world.wait_for_state("hold", 0.1), world.report()
     d = world.wait_for_distance("right_hand", WRIST_1, below_m=0.005, timeout_s=10.0,
                                 hold_s=0.3)
     assert d < 0.005, world.report()
