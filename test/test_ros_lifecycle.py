@@ -10,6 +10,11 @@ named pipe, so configure blocks reading it until the test writes the robot descr
 * While activate waits for ``/joint_states``: ``get_state`` answers ``activating``.
 * SIGINT while configure blocks, and at moments spread over the whole start-up: the process
   is gone within 2 s, and says nothing about a failed transition.
+* SIGINT or SIGTERM at a random moment of ``run_node`` (``rclpy.init``, the node's
+  construction, the spin), 80 times in one process, with a node that has no timer: every
+  one ends it within 1 s. rclpy's handler wakes the executor first and shuts the context
+  down after, from another thread; an executor that looked at the context in between
+  waited for ever (seen in CI as an unconfigured node that SIGKILL had to end).
 """
 
 from __future__ import annotations
@@ -24,7 +29,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from _ros_helpers import Probe, assert_clean_exit, log_text, spawn_node, stop
+from _ros_helpers import REPO, Probe, assert_clean_exit, log_text, spawn, spawn_node, stop
 
 pytestmark = pytest.mark.ros
 
@@ -200,3 +205,23 @@ def test_sigint_at_any_moment_of_the_start_exits_within_2_s(tmp_path: Path,
         assert code == -signal.SIGINT and "[INFO]" not in text, (code, text)
     else:
         assert code == 0, (code, text)
+
+
+def test_a_stop_signal_at_any_moment_of_run_node_ends_it(tmp_path: Path) -> None:
+    iterations = 80
+    log = tmp_path / "signals.log"
+    proc = spawn([str(REPO / "test" / "_run_node_signals.py"), str(iterations), "20191"], log)
+    try:
+        proc.wait(90.0)
+    except Exception:  # a hang: the output shows the iteration it hung in
+        pass
+    finally:
+        code = stop(proc)
+    text = log_text(log)
+    rows = [line.split() for line in text.splitlines() if line[:1].isdigit()]
+    assert "done" in text and code == 0, (code, text[-2000:])
+    assert len(rows) == iterations, text[-2000:]
+    assert all(r[2] == "0" for r in rows), [r for r in rows if r[2] != "0"]
+    slow = [r for r in rows if float(r[3]) > 1.0]
+    assert not slow, slow
+    assert "Traceback" not in text, text

@@ -14,7 +14,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Collection, Sequence
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import rclpy
 import rclpy.exceptions
@@ -29,6 +29,11 @@ from rclpy.node import Node
 from motion_graph.errors import MotionGraphError
 
 N = TypeVar("N", bound=Node)
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""Signals that end every node's spin: Ctrl-C, ``kill``, ``ros2 launch``'s shutdown."""
+SPIN_POLL_S = 0.1
+"""Longest the spin waits before it looks again for a stop signal or a shutdown [s]."""
 
 
 def _end_spin_on(
@@ -106,14 +111,19 @@ def run_node(
             ``MultiThreadedExecutor`` (for a node whose services answer during its long
             callbacks, see :mod:`motion_graph.ros.lifecycle_base`).
     """
-    previous_sigint = None
+    # SIGINT and SIGTERM end the spin through rclpy's own handler, which shuts the context
+    # down; rclpy chains to the Python handlers set here first. Python's default SIGINT
+    # handler would also raise KeyboardInterrupt at whatever bytecode runs then: inside
+    # rclpy's Task constructor that left a half-made Future whose __del__ printed a
+    # traceback, and it could cut short the clean-up below. These only note the signal, and
+    # the spin below checks both every SPIN_POLL_S: rclpy's shutdown does not always wake a
+    # waiting executor (a node with no timer, unconfigured, waited on), and a signal that
+    # comes before rclpy.init installed its handler would be lost.
+    signalled = threading.Event()
+    previous: dict[signal.Signals, Any] = {}
     if threading.current_thread() is threading.main_thread():
-        # Ctrl-C ends the spin through rclpy's own handler (it shuts the context down, and
-        # the spin raises ExternalShutdownException). Python's default handler would also
-        # raise KeyboardInterrupt at whatever bytecode runs then: inside rclpy's Task
-        # constructor that left a half-made Future whose __del__ printed a traceback, and it
-        # could cut short the clean-up below. rclpy chains to this no-op instead.
-        previous_sigint = signal.signal(signal.SIGINT, lambda *_: None)
+        for sig in STOP_SIGNALS:
+            previous[sig] = signal.signal(sig, lambda *_: signalled.set())
     rclpy.init(args=None if args is None else list(args))
     made: list[N] = []
 
@@ -130,7 +140,8 @@ def run_node(
         node = factory()
         made.append(node)
         executor.add_node(node)
-        executor.spin()
+        while rclpy.ok() and not signalled.is_set():
+            executor.spin_once(timeout_sec=SPIN_POLL_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (MotionGraphError, rclpy.exceptions.InvalidParameterValueException) as exc:
@@ -150,6 +161,7 @@ def run_node(
             node.destroy_node()
         rclpy.try_shutdown()
         undo_signals()
-        if previous_sigint is not None:
-            signal.signal(signal.SIGINT, previous_sigint)
+        for sig, handler in previous.items():
+            if handler is not None:  # None: not set from Python, nothing to give back
+                signal.signal(sig, handler)
     return code
