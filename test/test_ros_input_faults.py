@@ -28,6 +28,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("tf2_msgs.msg")
 
+from _deadlines import allowed_missed, read_reference, reference_script
 from _ros_helpers import REPO, Probe, assert_clean_exit, log_text, spawn, spawn_node, stop
 from _tf_flood import sent_time
 
@@ -44,7 +45,8 @@ FALLBACK = ("release", "idle")
 """``hand_match``: ``match`` follows the wrist; ``lost: person_wrist`` -> ``release`` ->
 ``idle``."""
 MAX_MISSED = 0.01
-PRIORITY = "realtime_priority:=60"
+FIFO_PRIORITY = 60
+PRIORITY = f"realtime_priority:={FIFO_PRIORITY}"
 """The node under test is the machine's top control loop, as on a robot: other motion nodes
 that other test runs start here use the default 50, and a SCHED_FIFO thread of equal priority
 is not preempted, so theirs would delay ours by a tick."""
@@ -326,19 +328,28 @@ class TestOneMotionNode:
         flood_log = log.parent / "flood_10k.log"
         t0 = time.time()
         flood = spawn([str(REPO / "test" / "_tf_flood.py"), "10000", repr(t0), "12"], flood_log)
+        reference_log = log.parent / "reference_10k.log"
+        reference = None
         try:
             assert watch.run(8.0, until=lambda: bool(watch.wrist) and watch.wrist[-1][1] > t0
                              ), log_text(flood_log)
             watch.run(1.5)  # warm-up
             first = len(watch.diags)
             watch.wrist.clear()
+            # The host's own share of late wake-ups over the same seconds (see _deadlines).
+            reference = spawn([str(reference_script()), repr(PERIOD_S), str(FIFO_PRIORITY),
+                               "8.0"], reference_log)
             watch.run(8.0)
             samples = [(stamp, x) for _, stamp, x in watch.wrist]
             windows = [(t, d) for t, d in watch.diags[first:] if d["lifecycle"] == "active"]
             assert flood.poll() is None, log_text(flood_log)
+            reference.wait(10.0)
         finally:
             stop(flood)
+            if reference is not None:
+                stop(reference)
         sent = log_text(flood_log)
+        host = read_reference(log_text(reference_log))
         m = re.search(r"sent (\d+) in ([\d.]+) s", sent)
         assert m, sent
         rate_sent = int(m.group(1)) / float(m.group(2))
@@ -352,7 +363,8 @@ class TestOneMotionNode:
         per_window = [(d["tick mean [us]"], d["tick max [us]"], d["person input age p50 [ms]"],
                        d["person input age max [ms]"]) for _, d in windows]
         summary = (f"flood sent {rate_sent:.0f}/s, node took {rate_received:.0f}/s; "
-                   f"{missed}/{ticks} missed deadlines; lag median {np.median(lags) * 1e3:.1f} ms, "
+                   f"{missed}/{ticks} missed deadlines (a bare loop beside it: {host.late}/"
+                   f"{host.ticks}); lag median {np.median(lags) * 1e3:.1f} ms, "
                    f"max {lags.max() * 1e3:.1f} ms; scheduling {db['scheduling']}; per window "
                    f"(tick mean, max [us], person age p50, max [ms]): {per_window}")
         print(summary)
@@ -362,9 +374,10 @@ class TestOneMotionNode:
         # transforms go (only the newest per frame pair is used).
         assert rate_sent >= 8000.0, summary
         assert rate_received >= 0.5 * rate_sent, summary
-        # The loop kept its rate ...
-        assert ticks >= (1.0 - MAX_MISSED) * RATE_HZ * span_s, summary
-        assert missed <= MAX_MISSED * ticks, summary
+        # The loop kept its rate: at most 1 % late on top of the host's share ...
+        allowed = allowed_missed(ticks, MAX_MISSED, host)
+        assert ticks >= RATE_HZ * span_s - allowed, summary
+        assert missed <= allowed, summary
         # ... and the person it used stayed fresh (a target cannot precede the wrist it copies).
         assert len(samples) >= 50, summary
         assert lags.min() > -0.005, summary

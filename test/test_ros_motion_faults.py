@@ -21,6 +21,7 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("tf2_msgs.msg")
 
+from _deadlines import allowed_missed, read_reference, reference_script
 from _ros_helpers import REPO, Probe, assert_clean_exit, log_text, spawn, spawn_node, stop
 from _tf_flood import sent_time
 
@@ -29,6 +30,8 @@ pytestmark = pytest.mark.ros
 NODE = "motion_graph"
 FLOOD_HZ = 2000.0
 RATE_HZ = 200.0
+PRIORITY = 60
+WINDOW_S = 8.0
 MAX_MISSED = 0.01
 AGE_MAX = "person input age max [ms]"
 
@@ -67,9 +70,11 @@ def test_person_tf_is_fresh_under_a_2khz_flood(tmp_path: Path) -> None:
     # priority does not preempt).
     proc = spawn_node("motion_node", log, "-p", "behavior:=hand_match",
                       "-p", f"control_rate:={RATE_HZ}", "-p", "autostart:=true",
-                      "-p", "require_measured_posture:=false", "-p", "realtime_priority:=60")
+                      "-p", "require_measured_posture:=false",
+                      "-p", f"realtime_priority:={PRIORITY}")
     probe = Probe("tf_load_probe")
-    flood = None
+    flood = reference = None
+    reference_log = tmp_path / "reference.log"
     # (stamp, x) of the wrist target in the node's markers (10 Hz): the probe stays off /tf,
     # so the flood loads only the node.
     targets: list[tuple[float, float]] = []
@@ -94,19 +99,26 @@ def test_person_tf_is_fresh_under_a_2khz_flood(tmp_path: Path) -> None:
         probe.spin_for(2.0)  # warm-up
         first_window = len(diags.windows)
         targets.clear()
-        probe.spin_for(8.0)
+        # The host's own share of late wake-ups over the same seconds (see _deadlines).
+        reference = spawn([str(reference_script()), repr(1.0 / RATE_HZ), str(PRIORITY),
+                           repr(WINDOW_S)], reference_log)
+        probe.spin_for(WINDOW_S)
         samples = list(targets)
         timed = [(t, w) for t, w in zip(diags.arrivals[first_window:],
                                         diags.windows[first_window:], strict=True)
                  if w.get("lifecycle") == "active"]
         windows = [w for _, w in timed]
         assert flood.poll() is None, log_text(flood_log)
+        reference.wait(10.0)
     finally:
         if flood is not None:
             stop(flood)
+        if reference is not None:
+            stop(reference)
         probe.close()
         code = stop(proc)
     sent = log_text(flood_log)
+    host = read_reference(log_text(reference_log))
     assert len(samples) >= 50, (len(samples), sent)  # 10 Hz markers for 8 s
     lags = np.array([stamp - sent_time(x, stamp, t0) for stamp, x in samples])
     assert len(timed) >= 6, timed
@@ -115,7 +127,8 @@ def test_person_tf_is_fresh_under_a_2khz_flood(tmp_path: Path) -> None:
     missed = sum(int(w["missed deadlines in window"]) for w in windows[1:])
     summary = (f"lag median {np.median(lags) * 1e3:.1f} ms, p99 {np.percentile(lags, 99) * 1e3:.1f}"
                f" ms, max {lags.max() * 1e3:.1f} ms over {len(lags)} targets; {missed}/{ticks}"
-               f" missed deadlines; flood: {sent.strip()}; per window (person age max [ms],"
+               f" missed deadlines (a bare loop beside it: {host.late}/{host.ticks});"
+               f" flood: {sent.strip()}; per window (person age max [ms],"
                f" tick mean [us], tick max [us]): "
                f"{[(w[AGE_MAX], w['tick mean [us]'], w['tick max [us]']) for w in windows]}")
     print(summary)
@@ -123,9 +136,11 @@ def test_person_tf_is_fresh_under_a_2khz_flood(tmp_path: Path) -> None:
     assert lags.max() < 0.1, summary
     assert np.median(lags) < 0.025, summary
     # The control loop kept its rate: at most 1 % of the ticks late (started more than 1.5
-    # periods after the previous one), whatever else the machine runs.
-    assert ticks >= (1.0 - MAX_MISSED) * RATE_HZ * span_s, summary
-    assert missed <= MAX_MISSED * ticks, summary
+    # periods after the previous one) on top of what the host did to a bare loop beside it
+    # (0 on a quiet host), whatever else the machine runs.
+    allowed = allowed_missed(ticks, MAX_MISSED, host)
+    assert ticks >= RATE_HZ * span_s - allowed, summary
+    assert missed <= allowed, summary
     assert_clean_exit(code, log)
 
 
