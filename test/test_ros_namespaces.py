@@ -33,6 +33,7 @@ def _launch(tmp_path: Path, name: str, *args: str):  # type: ignore[no-untyped-d
 
 def test_two_namespaced_characters_share_one_world(tmp_path: Path) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile
     from sensor_msgs.msg import JointState
     from tf2_msgs.msg import TFMessage
 
@@ -61,9 +62,12 @@ def test_two_namespaced_characters_share_one_world(tmp_path: Path) -> None:
 
     try:
         n = probe.node
+        # The probe counts every command: a queue of 2 s of them, not the keep-last-1 a
+        # body uses (a probe spun late on a loaded machine would see one of many).
+        counting = QoSProfile(depth=200)
         for ns in commands:
             n.create_subscription(JointState, f"{ns}/joint_commands", on_commands(ns),
-                                  qos.COMMANDS)
+                                  counting)
         n.create_subscription(DiagnosticArray, "/diagnostics", on_diag, qos.EVENTS)
         n.create_subscription(TFMessage, "/tf_static", on_tf, qos.TF_STATIC_LISTENER)
         n.create_subscription(TFMessage, "/tf", on_tf, qos.TF)
