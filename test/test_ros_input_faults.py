@@ -10,7 +10,8 @@ consecutive messages are consecutive ticks. A command's stamp is the engine time
 The joint-step bound: the IK scales each step to ``|dq_i| <= v_i`` (URDF velocity limit
 times ``velocity_scale``) and ``|Δq_i| <= max_joint_step_rad``, and the node passes
 ``dt = min(t - t_last, 10 periods)`` (one period after a restart), so two consecutive
-commands differ by at most ``min(v_i * dt, max_joint_step_rad)`` per joint.
+commands differ by at most ``min(v_i * dt, max_joint_step_rad)`` per joint, ``dt`` known to
+the rounding of epoch seconds as floats (2 ulp, ~0.5 µs: 1e-4 of a period).
 """
 
 from __future__ import annotations
@@ -179,7 +180,10 @@ def assert_no_joint_jumps(commands: list[tuple[float, np.ndarray]]) -> None:
     for (t0, q0), (t1, q1) in itertools.pairwise(commands):
         dt = t1 - t0
         dt_used = PERIOD_S if dt <= 0.0 else min(dt, 10.0 * PERIOD_S)  # <= 0: a restart
-        bound = np.minimum(vmax * (dt_used + 2e-9), max_step)  # 2 ns: stamp rounding
+        # The engine's dt and these stamps' differ by the rounding of epoch seconds to a
+        # float (one ulp each way: 238 ns at 1.8e9 s) and the stamp's 1 ns truncation.
+        tol_s = 2.0 * float(np.spacing(max(abs(t0), abs(t1)))) + 2e-9
+        bound = np.minimum(vmax * (dt_used + tol_s), max_step)
         ratio = np.abs(q1 - q0) / bound
         i = int(np.argmax(ratio))
         if ratio[i] > worst:
