@@ -33,6 +33,7 @@ from _ros_helpers import PY, REPO, Probe, child_env, log_text, pid_gone, spawn, 
 
 from motion_graph.bodies.dynamixel import ServoConfig, load_servo_config
 from motion_graph.bodies.dynamixel import protocol as p
+from motion_graph.ros.entry import STOP_PRIORITY
 from motion_graph.testing.dxl_emulator import DxlEmulator
 
 pytestmark = pytest.mark.ros
@@ -497,11 +498,14 @@ def test_the_bus_loop_runs_real_time_or_says_why_not(
         fifo = []
         for tid in os.listdir(f"/proc/{proc.pid}/task"):
             stat = Path(f"/proc/{proc.pid}/task/{tid}/stat").read_text()
-            if int(stat.rsplit(")", 1)[1].split()[38]) == os.SCHED_FIFO:  # field 41: policy
-                fifo.append(tid)
+            fields = stat.rsplit(")", 1)[1].split()
+            if int(fields[38]) == os.SCHED_FIFO:  # field 41: policy; 40: rt_priority
+                fifo.append(int(fields[37]))
         text = log_text(log)
         if "bus loop at SCHED_FIFO 50" in text:
-            assert capable and len(fifo) == 1, text  # the bus thread, nothing else
+            # the bus thread, and the thread that turns torque off on a signal
+            # (entry.STOP_PRIORITY); nothing else
+            assert capable and sorted(fifo) == [50, STOP_PRIORITY], (fifo, text)
         else:
             assert not fifo and "SCHED_FIFO 50 was refused" in text, text
             assert "bus loop runs at normal scheduling" in topics.values(bus)["warnings"]
