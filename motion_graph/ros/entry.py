@@ -53,10 +53,10 @@ def _watch_signals(
 
     Call it before ``rclpy.init``, whose handlers then chain to these. Python runs signal
     handlers in the main thread between bytecodes, and the main thread may wait in the
-    executor. The C-level handler also writes the signal's number to the
-    wakeup fd, so a thread reading it sets the note and calls ``first`` within a
-    millisecond, at ``SCHED_FIFO`` ``priority`` when that is > 0 and allowed (a loaded
-    machine then cannot delay a torque off).
+    executor. The C-level handler also writes the signal's number to the wakeup fd, so a
+    thread reading it sets the note and calls ``first`` within a millisecond, at
+    ``SCHED_FIFO`` ``priority`` when that is > 0 and allowed (a loaded machine then cannot
+    delay a torque off).
     """
     signalled = threading.Event()
     if threading.current_thread() is not threading.main_thread():
@@ -132,8 +132,9 @@ def run_node(
     made: list[N] = []
 
     def stop_now() -> None:
-        if made and stop is not None:
-            stop(made[0])
+        if stop is not None:
+            for each in list(made):  # a copy: the clean-up below may clear it meanwhile
+                stop(each)
 
     # SIGINT and SIGTERM also go to rclpy's own handlers, which shut the context down;
     # rclpy.init installs them after these, and they chain to them. Python's default SIGINT
