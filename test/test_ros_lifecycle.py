@@ -225,3 +225,57 @@ def test_a_stop_signal_at_any_moment_of_run_node_ends_it(tmp_path: Path) -> None
     slow = [r for r in rows if float(r[3]) > 1.0]
     assert not slow, slow
     assert "Traceback" not in text, text
+
+
+def test_get_state_asks_again_when_an_answer_is_lost() -> None:
+    """A get_state whose first answer never comes is answered by the question asked again.
+
+    Fast DDS drops the answer to a client that the server's reply writer has not yet
+    discovered ("failed to send response (timeout)"; seen in CI as a launch's autostart that
+    waited 30 s for a sim_node that was up). Here the server's first answer never comes (an
+    async callback that waits for ever); the second is the real one.
+    """
+    import rclpy
+    from lifecycle_msgs.msg import State
+    from lifecycle_msgs.srv import GetState
+    from rclpy.callback_groups import ReentrantCallbackGroup
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.task import Future
+
+    from motion_graph.ros.lifecycle_client import GET_STATE_RETRY_S, LifecycleClient
+
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    server = rclpy.create_node(f"lost_answer_{os.getpid()}", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(server)
+    asked: list[float] = []
+    never: Future[None] = Future()
+
+    async def answer(request: GetState.Request, response: GetState.Response) -> GetState.Response:
+        asked.append(time.monotonic())
+        if len(asked) == 1:
+            await never  # this answer is lost
+        response.current_state.id = State.PRIMARY_STATE_ACTIVE
+        response.current_state.label = "active"
+        return response
+
+    server.create_service(GetState, f"{server.get_name()}/get_state", answer,
+                          callback_group=ReentrantCallbackGroup())  # the lost one waits
+    spinning = threading.Thread(target=executor.spin, daemon=True)
+    spinning.start()
+    probe = Probe("lost_answer_probe")
+    try:
+        client = LifecycleClient(probe.node, server.get_name())
+        t0 = time.monotonic()
+        status = client.get_state(10.0)
+        took = time.monotonic() - t0
+        client.destroy()
+    finally:
+        probe.close()
+        executor.shutdown(timeout_sec=1.0)
+        server.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert status.label == "active"
+    assert len(asked) == 2, asked
+    assert GET_STATE_RETRY_S <= took < 2 * GET_STATE_RETRY_S + 1.0, took

@@ -52,6 +52,8 @@ GOALS: dict[str, int] = {
 
 COMMANDS = (*TRANSITIONS, "shutdown", "get")
 """What ``motion-graph lifecycle`` accepts."""
+GET_STATE_RETRY_S = 2.0
+"""How long one ``get_state`` request waits for its answer before it is asked again [s]."""
 
 
 class LifecycleError(MotionGraphError):
@@ -140,10 +142,31 @@ class LifecycleClient:
     def get_state(self, timeout_s: float = 5.0) -> LifecycleStatus:
         """The node's current state.
 
+        The question is asked again every :data:`GET_STATE_RETRY_S` until ``timeout_s``:
+        DDS may drop the answer to a client that the node's reply writer has not yet
+        discovered (Fast DDS logs "failed to send response (timeout)"), and asking has no
+        effect on the node.
+
         Raises:
             LifecycleError: Service missing or no answer in time.
         """
-        res = self._call(self._get, GetState.Request(), timeout_s)
+        if not self._get.wait_for_service(timeout_sec=timeout_s):
+            raise LifecycleError(
+                f"no service {self._get.srv_name} after {timeout_s:g} s: is {self.target} "
+                "running and a lifecycle node?"
+            )
+        deadline = time.monotonic() + timeout_s
+        while True:
+            left = deadline - time.monotonic()
+            try:
+                res = self._call(self._get, GetState.Request(), min(left, GET_STATE_RETRY_S))
+                break
+            except LifecycleError as exc:
+                if "did not answer" not in str(exc):
+                    raise
+                if left <= GET_STATE_RETRY_S:
+                    raise LifecycleError(
+                        f"{self._get.srv_name} did not answer within {timeout_s:g} s") from None
         st = res.current_state  # type: ignore[attr-defined]
         return LifecycleStatus(int(st.id), str(st.label))
 
