@@ -150,12 +150,12 @@ class LifecycleClient:
         Raises:
             LifecycleError: Service missing or no answer in time.
         """
+        deadline = time.monotonic() + timeout_s  # one deadline for the service and the answer
         if not self._get.wait_for_service(timeout_sec=timeout_s):
             raise LifecycleError(
                 f"no service {self._get.srv_name} after {timeout_s:g} s: is {self.target} "
                 "running and a lifecycle node?"
             )
-        deadline = time.monotonic() + timeout_s
         while True:
             left = deadline - time.monotonic()
             try:
