@@ -507,7 +507,10 @@ def test_sim_clock_jumps(tmp_path: Path) -> None:
     # Posture held across both jumps (the step bound), and after the back jump the
     # behaviour restarted from its initial state and waves again.
     assert_no_joint_jumps(cmds)
-    assert states[0] == "idle" and states[-1] in ("wave_out", "wave_in"), states
+    # (The node sees the jump at the next /clock it takes: a swing's own change of state
+    # just before that can arrive after t_back, before the restart's "idle".)
+    assert "idle" in states and states[-1] in ("wave_out", "wave_in"), states
+    assert len(states[:states.index("idle")]) <= 1, states
     # motion resumed: the swing moves the hand 0.18 m sideways (wave.yaml), far more than
     # 0.05 rad of some joint
     moved = max(np.abs(q - cmds[k][1]).max() for _, q in cmds[k:])
